@@ -90,11 +90,15 @@ def test_mujoco_adds_no_buoyancy_of_its_own():
 
 
 def test_zero_thrust_holds_still_and_buoyancy_rights_roll():
+    """Still water holds the idle robot in place; rolled, the buoyancy couple
+    rights it (quickly in the ellipsoid model's angular drag; in the strip
+    model roll is lightly damped, see test_strip_theory)."""
     sim = Simulation(scenario())
     sim.run(20.0)
     state = sim.state()
     assert np.linalg.norm(state.position - [0.0, 0.0, -5.0]) < 0.01
-    rolled = Simulation(scenario(initial={"position": [0.0, 0.0, -5.0], "rpy": [0.5, 0.0, 0.0]}))
+    rolled = Simulation(scenario(initial={"position": [0.0, 0.0, -5.0], "rpy": [0.5, 0.0, 0.0]}),
+                        SimConfig(hydro=HydroParams(drag="ellipsoid")))
     rolled.run(8.0)
     roll, pitch, _ = Rotation.from_quat(rolled.state().quat_xyzw).as_euler("xyz")
     assert abs(roll) < 0.05 and abs(pitch) < 0.02
@@ -108,7 +112,7 @@ def test_body_fixed_twist_and_surge_speed_rises_with_thrust():
         sim = Simulation(scenario(initial={"position": [0.0, 0.0, -5.0],
                                            "rpy": [0.0, 0.0, np.pi / 2]}))
         sim.set_thrust(SURGE * thrust / 2.0)
-        sim.run(12.0)
+        sim.run(20.0)
         before = sim.state().twist[0]
         sim.run(1.0)
         state = sim.state()

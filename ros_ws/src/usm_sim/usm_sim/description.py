@@ -35,6 +35,10 @@ import yaml
 from scipy.spatial.transform import Rotation
 from usm_msgs_py.scenario import Scenario
 
+from .strip_theory import StripCoefficients
+
+DRAG_MODELS = ("strip", "ellipsoid")
+
 
 class DescriptionError(ValueError):
     """A robot description field is invalid; the message names the field."""
@@ -74,6 +78,8 @@ class RobotDescription:
     joints: tuple[JointSpec, ...]
     thrusters: tuple[ThrusterSpec, ...]
     caps: tuple[CapSpec, ...]
+    drag_model: str                    # "strip" (strip theory) or "ellipsoid" (MuJoCo's)
+    strip: StripCoefficients           # coefficients of the strip model
 
     # -- derived geometry ---------------------------------------------------
     @property
@@ -174,7 +180,9 @@ def load_description(path: str | Path | None = None,
     """Load a description from YAML (default: the shipped ``usm9.yaml``).
 
     ``overrides`` (the scenario's ``robot:`` mapping) replaces top-level keys of
-    the file, e.g. ``{"radius": 0.1}`` or a whole ``thrusters`` list.
+    the file, e.g. ``{"radius": 0.1}`` or a whole ``thrusters`` list; a
+    ``hydrodynamics`` mapping replaces only the keys it names, e.g.
+    ``{"hydrodynamics": {"drag": "ellipsoid"}}``.
     """
     source = Path(path) if path is not None else default_description_path()
     try:
@@ -187,7 +195,11 @@ def load_description(path: str | Path | None = None,
     if overrides:
         if not isinstance(overrides, dict):
             raise DescriptionError(f"robot: must be a mapping, got {type(overrides).__name__}")
-        data.update(copy.deepcopy(overrides))
+        overrides = copy.deepcopy(overrides)
+        water = overrides.get("hydrodynamics")
+        if isinstance(water, dict) and isinstance(data.get("hydrodynamics"), dict):
+            overrides["hydrodynamics"] = {**data["hydrodynamics"], **water}
+        data.update(overrides)
     if path is None:
         return description_from_dict(data)
     try:
@@ -218,7 +230,7 @@ def description_for_scenario(scenario: Scenario) -> RobotDescription:
 def description_from_dict(data: dict[str, Any], where: str = "robot") -> RobotDescription:
     """Validate a description mapping; errors name the field, e.g. ``robot.radius``."""
     known = {"radius", "link_lengths", "base_link", "fluid_density", "joints",
-             "thrusters", "caps"}
+             "thrusters", "caps", "hydrodynamics"}
     for key in data:
         if key not in known:
             raise DescriptionError(f"{where}.{key}: unknown field (known: {sorted(known)})")
@@ -259,9 +271,10 @@ def description_from_dict(data: dict[str, Any], where: str = "robot") -> RobotDe
         if name in first:
             raise DescriptionError(f"{field_name}: {name!r} is already the name of {first[name]}")
         first[name] = field_name.rsplit(".", 1)[0]
+    drag, strip = _hydrodynamics(data["hydrodynamics"], f"{where}.hydrodynamics")
     return RobotDescription(radius=radius, link_lengths=lengths, base_link=base,
                             fluid_density=density, joints=joints,
-                            thrusters=thrusters, caps=caps)
+                            thrusters=thrusters, caps=caps, drag_model=drag, strip=strip)
 
 
 def _number(value: Any, where: str) -> float:
@@ -333,6 +346,25 @@ def _thruster(value: Any, where: str, n_links: int) -> ThrusterSpec:
                         position=_vec3(d["position"], f"{where}.position"),
                         rpy=_vec3(d.get("rpy", [0.0, 0.0, 0.0]), f"{where}.rpy"),
                         max_thrust=_positive(d["max_thrust"], f"{where}.max_thrust"))
+
+
+def _hydrodynamics(value: Any, where: str) -> tuple[str, StripCoefficients]:
+    """The drag model's name and the strip model's coefficients (bounded: a drag
+    coefficient above 10 or a skin friction above 0.1 is not water)."""
+    d = _mapping(value, where, {"drag", "normal_drag", "skin_friction", "end_drag", "stations"})
+    if d["drag"] not in DRAG_MODELS:
+        raise DescriptionError(f"{where}.drag: must be one of {list(DRAG_MODELS)}, got {d['drag']!r}")
+    stations = d["stations"]
+    if isinstance(stations, bool) or not isinstance(stations, int) or not 1 <= stations <= 16:
+        raise DescriptionError(f"{where}.stations: must be an integer in [1, 16], got {stations!r}")
+    bounds = {"normal_drag": 10.0, "skin_friction": 0.1, "end_drag": 10.0}
+    values = {}
+    for key, bound in bounds.items():
+        x = _number(d[key], f"{where}.{key}")
+        if not 0.0 <= x <= bound:
+            raise DescriptionError(f"{where}.{key}: must be in [0, {bound}], got {x}")
+        values[key] = x
+    return d["drag"], StripCoefficients(stations=stations, **values)
 
 
 def _cap(value: Any, where: str, n_links: int) -> CapSpec:

@@ -21,15 +21,22 @@ Weight and buoyancy (neutral: B_i = rho V_i g = m_i g).
     cancels the weight at the COM and :meth:`HydroForces.apply` adds the
     couple through ``xfrc_applied``.
 
-Drag and lift.
-    MuJoCo's ellipsoid fluid model (``fluidshape="ellipsoid"``) on every
-    link geom, with the water's density and viscosity and the water current
-    as the medium velocity (``option/wind``). For a cylinder geom the
-    ellipsoid has the semi-axes (r, r, L/2). ``fluidcoef`` = [blunt drag
-    0.5, slender drag 0.25, angular drag 1.5, Kutta lift 1.0, Magnus lift
-    1.0] (MuJoCo's defaults): quadratic drag rho (C_blunt A_proj +
-    C_slender (A_max - A_proj)) |v| v, angular drag, Kutta and Magnus lift.
-    For the default robot in surge this is about 151 |u| u N.
+Drag (``drag`` in the robot description, or the simulator's ``hydrodynamics``
+parameter).
+    ``strip`` (the default): slender-body strip theory along every link,
+    :mod:`usm_sim.strip_theory`, from each link's velocity relative to the
+    water (the current subtracted), applied through ``xfrc_applied``. MuJoCo's
+    own drag and lift are off (``fluidcoef`` all zero, viscosity zero), so
+    nothing is counted twice; MuJoCo's fluid model then contributes only the
+    added-mass (Kirchhoff) terms below. For the default robot: surge
+    12.5 |u| u N, sway 280 |v| v N.
+    ``ellipsoid``: MuJoCo's ellipsoid model on every link geom, with the
+    water's density and viscosity and the current as the medium velocity
+    (``option/wind``), ``fluidcoef`` = [blunt drag 0.5, slender drag 0.25,
+    angular drag 1.5, Kutta lift 1.0, Magnus lift 1.0] (MuJoCo's defaults).
+    Each link gets the blunt frontal drag of a free ellipsoid, although in the
+    assembled body only the head meets the flow end-on: surge 151 |u| u N,
+    sway 349 |v| v N, 12 times too much axial drag. Kept for comparison.
 
 Added mass (strip theory).
     A slender circular cylinder moving sideways carries the water of its own
@@ -72,6 +79,10 @@ Added mass (strip theory).
 
 All formulas are in the link frame; :class:`HydroForces` works on MuJoCo's
 arrays but does not import MuJoCo.
+
+Every force is computed from the state at the start of the physics step
+(``mj_step1``, which evaluates positions, velocities and sensors) and applied
+in that step (``mj_step2``); the split is bit-identical to ``mj_step``.
 """
 from __future__ import annotations
 
@@ -80,11 +91,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .description import RobotDescription
+from .description import DRAG_MODELS, RobotDescription
+from .strip_theory import StripDrag
 
 GRAVITY = 9.81                      # m/s^2
 WATER_VISCOSITY = 0.0009            # Pa s (water at 25 C)
 FLUIDCOEF = (0.5, 0.25, 1.5, 1.0, 1.0)   # blunt, slender, angular drag; Kutta, Magnus lift
+NO_FLUIDCOEF = (0.0, 0.0, 0.0, 0.0, 0.0)  # strip model: MuJoCo keeps only the added-mass terms
 
 
 @dataclass(frozen=True)
@@ -95,8 +108,12 @@ class HydroParams:
     added_mass_axial: float = 0.05        # C_x, fraction of displaced mass
     viscosity: float = WATER_VISCOSITY    # Pa s
     acceleration_filter: float = 0.5      # weight of the newest du/dt sample, (0, 1]
+    drag: str = ""                        # "strip" or "ellipsoid"; "" = the description's
 
     def __post_init__(self) -> None:
+        if self.drag not in ("", *DRAG_MODELS):
+            raise ValueError(f"hydrodynamics: must be one of {list(DRAG_MODELS)} (or empty for "
+                             f"the robot description's), got {self.drag!r}")
         if not 0.0 <= self.added_mass_axial <= self.added_mass_transverse:
             raise ValueError("added mass: need 0 <= axial <= transverse coefficient, got "
                              f"{self.added_mass_axial} and {self.added_mass_transverse}")
@@ -119,6 +136,11 @@ class LinkHydro:
     def axial_remainder(self) -> float:
         """Delta_i = m_t,i - m_x,i, the part of M_A applied explicitly."""
         return self.added_transverse - self.added_axial
+
+
+def drag_model(desc: RobotDescription, params: HydroParams) -> str:
+    """The drag model in force: the parameter's if set, else the description's."""
+    return params.drag or desc.drag_model
 
 
 def link_hydro(desc: RobotDescription, params: HydroParams) -> list[LinkHydro]:
@@ -145,44 +167,59 @@ def effective_masses(desc: RobotDescription, params: HydroParams) -> tuple[float
 
 
 class HydroForces:
-    """Per-physics-step forces that MuJoCo does not model: the buoyancy couple
-    and the explicit axial added-mass remainder.
+    """Per-physics-step forces that MuJoCo does not model: strip-theory drag (with
+    the ``strip`` model), the buoyancy couple and the explicit axial added-mass
+    remainder.
 
-    Call :meth:`apply` before every ``mj_step`` with the link bodies'
-    rotation matrices (``data.xmat`` rows, world <- link, row-major 9) and
-    their axial velocities u_i (m/s, link frame, from the previous step); it
-    writes world-frame [force, torque] rows for ``data.xfrc_applied``.
+    Call :meth:`apply` in every physics step with the link bodies' rotation
+    matrices (``data.xmat`` rows, world <- link, row-major 9) and their
+    velocities in the link frame [v, omega] (n, 6) (velocimeter and gyro at
+    the COM), both of the current state; it returns world-frame
+    [force at COM, torque] rows for ``data.xfrc_applied``. Rows are links in
+    the order of ``links``; ``strip`` (or None for no drag here) uses the same
+    order, and ``current`` is the water's velocity in world, m/s.
     """
 
-    def __init__(self, links: list[LinkHydro], params: HydroParams, timestep: float) -> None:
-        self._couple = np.array([link.buoyancy * params.cob_height for link in links])
+    def __init__(self, links: list[LinkHydro], params: HydroParams, timestep: float,
+                 strip: StripDrag | None = None,
+                 current: np.ndarray = np.zeros(3)) -> None:
+        couple = np.array([link.buoyancy * params.cob_height for link in links])
+        self._couple = np.column_stack([-couple, couple])
         self._delta = np.array([link.axial_remainder for link in links])
         self._alpha = params.acceleration_filter
         self._inv_dt = 1.0 / timestep
+        self._strip = strip
+        self._current = np.asarray(current, dtype=float)
+        self._still = not np.any(self._current)
         self._u_prev = np.zeros(len(links))
         self._accel = np.zeros(len(links))
         self._primed = False
-        self.wrench = np.zeros((len(links), 6))
+        self._no_drag = np.zeros((len(links), 6))
 
     def reset(self) -> None:
         """Forget the velocity history (after the state was set from outside)."""
         self._accel[:] = 0.0
         self._primed = False
 
-    def apply(self, xmat: np.ndarray, u_axial: np.ndarray) -> np.ndarray:
+    def apply(self, xmat: np.ndarray, velocity: np.ndarray) -> np.ndarray:
         """World-frame wrench per link, (n, 6) = [force at COM, torque]."""
+        u_axial = velocity[:, 0]
         if self._primed:
-            sample = (u_axial - self._u_prev) * self._inv_dt
-            self._accel += self._alpha * (sample - self._accel)
+            self._accel += self._alpha * ((u_axial - self._u_prev) * self._inv_dt - self._accel)
         self._u_prev[:] = u_axial
         self._primed = True
-        w = self.wrench
-        # link x axis in world = first column of R; z axis = third column
-        f = self._delta * self._accel
-        w[:, 0] = f * xmat[:, 0]
-        w[:, 1] = f * xmat[:, 3]
-        w[:, 2] = f * xmat[:, 6]
-        # (h z) x (B e_z) = h B (z_y, -z_x, 0)
-        w[:, 3] = self._couple * xmat[:, 5]
-        w[:, 4] = -self._couple * xmat[:, 2]
-        return w
+        rot = xmat.reshape(-1, 3, 3)
+        if self._strip is None:
+            local = self._no_drag
+            local[:] = 0.0
+        elif self._still:
+            local = self._strip.wrench(velocity)
+        else:                             # the current in each link frame: R^T c = c R
+            relative = velocity.copy()
+            relative[:, :3] -= np.matmul(self._current, rot)
+            local = self._strip.wrench(relative)
+        local[:, 0] += self._delta * self._accel
+        # buoyancy couple (h e_z) x (B R^T e_z) = h B (-R_zy, R_zx, 0) in the link frame
+        local[:, 3:5] += self._couple * xmat[:, 7:5:-1]
+        # world = R local, for force and torque alike: (n, 2, 3) @ R^T
+        return np.matmul(local.reshape(-1, 2, 3), rot.transpose(0, 2, 1)).reshape(-1, 6)

@@ -113,6 +113,8 @@ class SimNode(Node):
                       "first-order thruster lag, s (0 = none)", 0.0, 10.0)
         cob = declare(self, "cob_height", 0.01,
                       "centre of buoyancy above each link's centre of mass, m", -0.5, 0.5)
+        drag = declare(self, "hydrodynamics", "",
+                       "drag model: strip or ellipsoid ('' = the robot description's)")
         self.status_period = declare(self, "status_period", 0.5,
                                      "s of simulated time between /usm/status messages", 0.01, 60.0)
         self.duration = declare(self, "duration", 0.0,
@@ -137,7 +139,7 @@ class SimNode(Node):
             self.scenario = open_scenario(scenario_name)
             self.sim = Simulation(self.scenario, SimConfig(
                 control_period=control_period, physics_timestep=physics_timestep,
-                thruster_time_constant=tau, hydro=HydroParams(cob_height=cob)))
+                thruster_time_constant=tau, hydro=HydroParams(cob_height=cob, drag=drag)))
         except ValueError as error:       # ScenarioError and DescriptionError included
             self.get_logger().fatal(str(error))
             raise SystemExit(2) from None
@@ -174,6 +176,7 @@ class SimNode(Node):
         self._viewer = self._open_viewer() if viewer else None
         self.get_logger().info(
             f"scenario {self.scenario.name!r} ({self.scenario.source}), mode {self.mode}, "
+            f"drag model {self.sim.drag_model}, "
             f"control period {control_period} s, physics {physics_timestep} s, "
             f"expected commands {self.expected or 'none'}")
         self._thread = threading.Thread(target=self._run, name="usm_sim_stepper", daemon=True)

@@ -42,7 +42,8 @@ from scipy.spatial.transform import Rotation
 from usm_msgs_py.scenario import Scenario
 
 from .description import RobotDescription, description_for_scenario
-from .hydrodynamics import HydroForces, HydroParams
+from .hydrodynamics import HydroForces, HydroParams, drag_model
+from .strip_theory import StripDrag
 from .joint_reference import JointReference
 from .world import World, build_world
 
@@ -119,10 +120,20 @@ class Simulation:
         # the per-step hydrodynamic forces work in body-id order, so that MuJoCo's
         # arrays are read and written through slices (views) instead of copies
         order = np.argsort(w.link_body_ids)
+        self.drag_model = drag_model(self.desc, config.hydro)
+        strip = None
+        if self.drag_model == "strip":
+            rows = list(order)
+            strip = StripDrag([self.desc.link_lengths[i] for i in order], self.desc.radius,
+                              self.desc.fluid_density, self.desc.strip,
+                              head=rows.index(self.desc.n_links - 1), tail=rows.index(0))
         self.hydro = HydroForces([w.links[i] for i in order], config.hydro,
-                                 config.physics_timestep)
+                                 config.physics_timestep, strip, np.asarray(scenario.current))
         self._bodies = _as_slice(w.link_body_ids[order])
-        self._velo = _as_slice(w.velocimeter_adr[order])
+        adr = w.velocity_adr[order]
+        if not np.array_equal(adr, adr[0] + 6 * np.arange(len(adr))):
+            raise RuntimeError("the links' velocimeter and gyro sensors must form one block")
+        self._velocity = slice(int(adr[0]), int(adr[0]) + 6 * len(adr))
         self._qadr, self._dadr = w.joint_qpos_adr, w.joint_dof_adr
         self._servo, self._thr = w.servo_ids, w.thruster_ids
         self._lower = np.array([j.lower for j in self.desc.joints])
@@ -256,11 +267,14 @@ class Simulation:
         """Advance one control period."""
         m, d, dt = self.model, self.data, self._dt
         d.ctrl[self._thr] = self._thrust_cmd
-        bodies, velo, servo, reference = self._bodies, self._velo, self._servo, self.reference
+        bodies, velocity, servo, reference = self._bodies, self._velocity, self._servo, self.reference
+        n = len(self.world.links)
         for _ in range(self.config.substeps):
             d.ctrl[servo] = reference.step()
-            d.xfrc_applied[bodies] = self.hydro.apply(d.xmat[bodies], d.sensordata[velo])
-            mujoco.mj_step(m, d)
+            mujoco.mj_step1(m, d)          # positions, velocities, sensors of this state
+            d.xfrc_applied[bodies] = self.hydro.apply(d.xmat[bodies],
+                                                      d.sensordata[velocity].reshape(n, 6))
+            mujoco.mj_step2(m, d)          # forces, accelerations, integration
             if d.ncon:
                 self._count_contacts()
                 if self._contacts:

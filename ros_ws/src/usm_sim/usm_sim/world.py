@@ -5,11 +5,15 @@ Built on :func:`usm_sim.mjcf.robot_worldbody` and :func:`usm_sim.mjcf.robot_actu
 
 * ``option``: the physics timestep, the ``implicitfast`` integrator (the
   fluid forces are velocity dependent), gravity, the water's density (that
-  of the robot description, 1000 kg/m^3) and viscosity, and the water
+  of the robot description, 1000 kg/m^3), its viscosity (zero with the
+  strip drag model, whose drag is applied by the simulation), and the water
   current as the medium velocity (``wind``, world frame, m/s);
-* on every link: MuJoCo's ellipsoid fluid model, the folded added mass and
-  inertia and gravity compensation (buoyancy), a site at the COM with a
-  velocimeter (see :mod:`usm_sim.hydrodynamics`);
+* on every link: MuJoCo's ellipsoid fluid model (its drag and lift
+  coefficients zero with the strip model, so that only its added-mass terms
+  act), the folded added mass and inertia and gravity compensation
+  (buoyancy), a site at the COM with a velocimeter and a gyro, one after the
+  other in body order, so that sensordata holds [v, omega] of every link in
+  the link frame as one (n, 6) block (see :mod:`usm_sim.hydrodynamics`);
 * thrusters (force u_thr,j along the thruster frame's x axis,
   tau_tj = [1, 0_5]^T u_thr,j as in eq. 3.9) with an optional first-order
   lag: with ``thruster_time_constant`` T > 0 each thruster motor becomes a
@@ -41,7 +45,8 @@ import numpy as np
 from usm_msgs_py.scenario import Obstacle, Primitive
 
 from .description import RobotDescription, link_name
-from .hydrodynamics import FLUIDCOEF, GRAVITY, HydroParams, LinkHydro, link_hydro
+from .hydrodynamics import (FLUIDCOEF, GRAVITY, NO_FLUIDCOEF, HydroParams, LinkHydro,
+                            drag_model, link_hydro)
 from .mjcf import robot_actuators, robot_worldbody
 from .xml_numbers import fmt, quat_wxyz
 
@@ -49,15 +54,17 @@ ROBOT_CONTYPE, ROBOT_CONAFFINITY = 1, 1
 OBSTACLE_CONTYPE, OBSTACLE_CONAFFINITY = 2, 1
 
 
-
-
 def com_site_name(i: int) -> str:
-    """Site at the COM of link i, carrying its velocimeter."""
+    """Site at the COM of link i, carrying its velocimeter and gyro."""
     return f"{link_name(i)}_com"
 
 
 def velocimeter_name(i: int) -> str:
     return f"{link_name(i)}_velocity"
+
+
+def gyro_name(i: int) -> str:
+    return f"{link_name(i)}_angular_velocity"
 
 
 def obstacle_geom_name(k: int, j: int) -> str:
@@ -80,9 +87,9 @@ def _primitive_geom(parent: ET.Element, name: str, part: Primitive) -> None:
 
 
 def _water_links(desc: RobotDescription, worldbody: ET.Element, sensor: ET.Element,
-                 links: list[LinkHydro]) -> None:
-    """Fold the added mass into each link, add buoyancy, the fluid model and a velocimeter
-    (in body order, so the velocimeters' sensordata is evenly strided by body id)."""
+                 links: list[LinkHydro], fluidcoef: tuple[float, ...]) -> None:
+    """Fold the added mass into each link, add buoyancy, the fluid model, a velocimeter
+    and a gyro (in body order, so that sensordata holds one (n, 6) block in body order)."""
     index = {link_name(i): i for i in range(desc.n_links)}
     for body in worldbody.iter("body"):
         i = index[body.get("name")]
@@ -95,11 +102,12 @@ def _water_links(desc: RobotDescription, worldbody: ET.Element, sensor: ET.Eleme
                                           izz + hydro.added_inertia_transverse]))
         geom = body.find("geom")
         geom.set("fluidshape", "ellipsoid")
-        geom.set("fluidcoef", fmt(FLUIDCOEF))
+        geom.set("fluidcoef", fmt(fluidcoef))
         geom.set("contype", str(ROBOT_CONTYPE))
         geom.set("conaffinity", str(ROBOT_CONAFFINITY))
         ET.SubElement(body, "site", name=com_site_name(i), pos="0 0 0", size="0.005")
         ET.SubElement(sensor, "velocimeter", name=velocimeter_name(i), site=com_site_name(i))
+        ET.SubElement(sensor, "gyro", name=gyro_name(i), site=com_site_name(i))
 
 
 def _lagged_thrusters(actuator: ET.Element, time_constant: float) -> None:
@@ -115,11 +123,12 @@ def world_mjcf(desc: RobotDescription, obstacles: Sequence[Obstacle] = (),
                hydro: HydroParams = HydroParams(), thruster_time_constant: float = 0.0) -> str:
     """The complete MJCF of the simulation (see the module docstring)."""
     links = link_hydro(desc, hydro)
+    strip = drag_model(desc, hydro) == "strip"
     root = ET.Element("mujoco", model="usm_world")
     ET.SubElement(root, "compiler", angle="radian", autolimits="true")
     ET.SubElement(root, "option", timestep=repr(float(timestep)), integrator="implicitfast",
                   gravity=fmt([0.0, 0.0, -GRAVITY]), density=repr(desc.fluid_density),
-                  viscosity=repr(hydro.viscosity), wind=fmt(current))
+                  viscosity=repr(0.0 if strip else hydro.viscosity), wind=fmt(current))
     ET.SubElement(root, "visual").append(ET.Element("global", offwidth="1280", offheight="720"))
     worldbody = ET.SubElement(root, "worldbody")
     ET.SubElement(worldbody, "light", pos="0 0 10", dir="0 0 -1", directional="true")
@@ -128,7 +137,7 @@ def world_mjcf(desc: RobotDescription, obstacles: Sequence[Obstacle] = (),
         for j, part in enumerate(obstacle.parts):
             _primitive_geom(worldbody, obstacle_geom_name(k, j), part)
     sensor = ET.SubElement(root, "sensor")
-    _water_links(desc, worldbody, sensor, links)
+    _water_links(desc, worldbody, sensor, links, NO_FLUIDCOEF if strip else FLUIDCOEF)
     actuator = ET.SubElement(root, "actuator")
     robot_actuators(desc, actuator)
     if thruster_time_constant > 0.0:
@@ -143,7 +152,7 @@ class World:
     model: mujoco.MjModel
     links: list[LinkHydro]
     link_body_ids: np.ndarray       # body id of link i, (n_links,)
-    velocimeter_adr: np.ndarray     # sensordata index of the axial (x) component, (n_links,)
+    velocity_adr: np.ndarray        # sensordata index of link i's [v, omega] block, (n_links,)
     thruster_ids: np.ndarray        # actuator ids in description order
     servo_ids: np.ndarray           # actuator ids of joint_1..joint_n servos
     joint_qpos_adr: np.ndarray
@@ -171,7 +180,7 @@ def build_world(desc: RobotDescription, obstacles: Sequence[Obstacle] = (),
                      for i in range(desc.n_links)])
     root = model.joint("root")
     return World(
-        model=model, links=links, link_body_ids=body_ids, velocimeter_adr=velo,
+        model=model, links=links, link_body_ids=body_ids, velocity_adr=velo,
         thruster_ids=np.array([model.actuator(t.name).id for t in desc.thrusters], dtype=int),
         servo_ids=np.array([model.actuator(f"{j}_servo").id for j in desc.joint_names], dtype=int),
         joint_qpos_adr=np.array([model.joint(j).qposadr[0] for j in desc.joint_names], dtype=int),

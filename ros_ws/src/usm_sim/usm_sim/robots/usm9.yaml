@@ -7,6 +7,15 @@ radius: 0.085
 link_lengths: [0.40, 0.30, 0.30, 0.30, 0.40, 0.30, 0.30, 0.30, 0.40]
 base_link: 4                 # index of the centre link, where base_link sits
 fluid_density: 1000.0        # kg/m^3; links are neutrally buoyant in it
+hydrodynamics:               # drag of the water (usm_sim/strip_theory.py; docs/simulator.md)
+  drag: strip                # strip: slender-body strip theory; ellipsoid: MuJoCo's per-geom model
+  # At 0.5 m/s in water (nu = 1.0e-6 m^2/s): Re_D = 8.5e4 across, Re_L = 1.5e6 along.
+  normal_drag: 1.1           # C_D,n: circular cylinder in cross flow, 1.2 for 1e4 < Re_D < 2e5,
+                             # times 0.9 for L/D = 18 (White, Fluid Mechanics, Fig. 7.16, Table 7.2)
+  skin_friction: 0.0043      # C_f: ITTC-1957 line 0.075 / (log10 Re_L - 2)^2 at Re_L = 1.5e6
+  end_drag: 0.8              # C_D,end: flat-faced cylinder end-on, 0.85-0.87 for L/D = 2-4 with
+                             # friction (White, Table 7.3); its pressure part
+  stations: 4                # Gauss-Legendre stations per link
 joints:                      # joint i connects link i-1 and link i
   - {axis: y, lower: -1.0472, upper: 1.0472, velocity: 1.5, effort: 100.0}
   - {axis: z, lower: -1.0472, upper: 1.0472, velocity: 1.5, effort: 100.0}
