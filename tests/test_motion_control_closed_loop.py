@@ -127,7 +127,8 @@ def run(nodes, tmp_path, reference, current, duration: float,
     guidance = Guidance(reference)
     extra = [arg for p in controller_params for arg in ("-p", p)]
     nodes.start("usm_dynamic_controller", "--ros-args", "-p", "use_sim_time:=true", *extra)
-    nodes.start("usm_thrust_allocation", "--ros-args", "-p", "use_sim_time:=true")
+    nodes.start("usm_thrust_allocation", "--ros-args", "-p", "use_sim_time:=true",
+                "-p", "status_period:=0.0")
     nodes.start("usm_sim_node", "--ros-args",
                 "-p", f"scenario:={scenario_file(tmp_path, current, duration + 1.0)}",
                 "-p", f"expected_commands:=['{contract.THRUST_CMD}']",

@@ -131,7 +131,7 @@ class _Probe(InProcessProbe):
 
 
 def test_wlos_node_outputs_every_tick_and_handles_paths(nodes):
-    proc = nodes.start("usm_wlos", "--ros-args", "-p", "surge_speed:=0.4",
+    proc = nodes.start("usm_wlos", "--ros-args", "-p", "status_period:=0.0", "-p", "surge_speed:=0.4",
                        "-p", "look_ahead:=3.0", log_name="wlos")
     probe = _Probe()
     try:
@@ -210,7 +210,7 @@ def test_configuration_controller_node_one_command_per_stamp(nodes, enabled):
     from usm_sim.description import load_description
     from usm_sim.urdf import to_urdf
 
-    proc = nodes.start("usm_configuration_controller", "--ros-args",
+    proc = nodes.start("usm_configuration_controller", "--ros-args", "-p", "status_period:=0.0",
                        "-p", f"enabled:={str(enabled).lower()}", log_name="cc")
     ctx = Context()
     rclpy.init(context=ctx)

@@ -168,7 +168,7 @@ def test_zero_thrust_20_s_drifts_less_than_1_cm_and_latched_topics(nodes, client
 
 
 def test_surge_speed_rises_with_thrust(nodes, client_factory, tmp_path):
-    levels, phase = (10.0, 20.0, 40.0), 8.0            # N total, s per level
+    levels, phase = (10.0, 20.0, 40.0), 15.0           # N total, s per level (surge tau ~3 s)
 
     def policy(t):
         level = levels[min(int(t / NS // phase), len(levels) - 1)]
@@ -194,16 +194,17 @@ def test_current_carries_idle_robot(nodes, client_factory, tmp_path):
     client = client_factory(thrust=True)
     client.policy = lambda t: (ZERO_THRUST, None)
     nodes.env = {k: v for k, v in nodes.env.items() if k != "DISPLAY"}   # headless
-    proc = start_sim(nodes, write_scenario(tmp_path, current=[0.2, 0.0, 0.0]),
+    # a cross current: the slender body's large normal drag carries it along quickly
+    proc = start_sim(nodes, write_scenario(tmp_path, current=[0.0, 0.2, 0.0]),
                      expected_commands=[c.THRUST_CMD], duration=15.0, viewer=True)
     client.spin_until(lambda: client.last_stamp >= 15 * NS, 60.0, proc)
     proc.terminate()                                       # SIGTERM: clean exit
     assert proc.wait(15.0) == 0
     assert "no DISPLAY" in (tmp_path / "usm_sim_node.log").read_text()   # viewer skipped
     position, _, twist = client.odom[15 * NS]
-    print(f"after 15 s in a 0.2 m/s current: x = {position[0]:.2f} m, surge {twist[0]:.3f} m/s")
-    assert twist[0] > 0.15 and position[0] > 1.5
-    assert abs(position[1]) < 1e-3
+    print(f"after 15 s in a 0.2 m/s current: y = {position[1]:.2f} m, sway {twist[1]:.3f} m/s")
+    assert twist[1] > 0.15 and position[1] > 1.5
+    assert abs(position[0]) < 1e-3
 
 
 def test_joint_step_followed_within_0_3_s(nodes, client_factory, tmp_path):

@@ -68,7 +68,7 @@ GOAL_CAP = "cap_head"
 
 class CaPlannerNode(LockstepNode):
     def __init__(self) -> None:
-        super().__init__(NODE_NAME)
+        super().__init__(NODE_NAME, status_events=("active_tasks", "goal_reached"))
         caps = declare(self, "caps", list(DEFAULT_CAPS),
                        "collision avoidance points with a CA task, in priority order (section "
                        "4.2.1; frames of the URDF)")
@@ -231,7 +231,7 @@ class CaPlannerNode(LockstepNode):
                   self.status(stamp, {"goal_reached": "false"}, f"holding still: {why}",
                               DiagnosticStatus.WARN))
 
-    def _status(self, stamp: int, cmd: CaCommand) -> tuple[Publisher, DiagnosticArray]:
+    def _status(self, stamp: int, cmd: CaCommand) -> tuple[Publisher, DiagnosticArray] | None:
         if self.planner.goal is None:
             message = "no goal: holding still"
         elif cmd.goal_reached:

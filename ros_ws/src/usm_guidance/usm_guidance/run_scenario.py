@@ -277,11 +277,11 @@ class Watcher:
 
     def __init__(self, scenario: Scenario) -> None:
         import rclpy
-        import rclpy.executors
         from diagnostic_msgs.msg import DiagnosticArray
         from geometry_msgs.msg import PointStamped
         from nav_msgs.msg import Odometry, Path as PathMsg
         from rclpy.context import Context
+        from rclpy.experimental import EventsExecutor
         from rclpy.signals import SignalHandlerOptions
         from rosgraph_msgs.msg import Clock
         from sensor_msgs.msg import JointState
@@ -293,7 +293,7 @@ class Watcher:
         self.context = Context()
         rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
         self.node = rclpy.create_node("usm_run_scenario", context=self.context)
-        self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
+        self.executor = EventsExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.scenario = scenario
         self.sim_time_ns: int | None = None
@@ -324,7 +324,11 @@ class Watcher:
             node.create_subscription(Odometry, contract.ODOM, self._on_odom, every)
 
     def spin(self, seconds: float) -> None:
-        self.executor.spin_once(timeout_sec=seconds)
+        """Handle what arrives during ``seconds`` of wall time (the events executor
+        handles one event per ``spin_once``)."""
+        end = time.monotonic() + seconds
+        while (left := end - time.monotonic()) > 0.0:
+            self.executor.spin_once(timeout_sec=left)
 
     def has_publisher(self, topic: str, node_name: str) -> bool:
         return any(i.node_name == node_name

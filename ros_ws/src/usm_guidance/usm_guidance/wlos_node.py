@@ -10,7 +10,9 @@ tick) it publishes, stamped with the odometry's stamp:
   eq. 4.2 in base axes, as the configuration controller needs it (eqs.
   4.7-4.9); without a path it is ``look_ahead * e1`` (straight ahead: no bending);
 * ``/usm/status``: active_segment, cross_track_error, along_track,
-  path_complete, waypoints.
+  path_complete, waypoints; one per ``status_period`` of simulated time, and
+  on the tick that ``path_complete`` or ``active_segment`` changes
+  (:class:`~usm_msgs_py.status_rate.StatusRate`).
 
 With ``wait_for_path`` (scenario runs) no odometry is answered before the
 first valid path: the simulator's start-up holds t_0 until then, so a run does
@@ -34,6 +36,7 @@ from usm_msgs_py.convert import (finite, header, odometry_from_msg, path_from_ms
                                  status_array, time_from_msg, twist_stamped_to_msg,
                                  vector3_to_msg)
 from usm_msgs_py.node_tools import declare, run_node
+from usm_msgs_py.status_rate import StatusRate
 
 from .wlos import PathError, WlosGuidance, WlosOutput, WlosParams
 
@@ -60,6 +63,10 @@ class WlosNode(Node):
             self, "wait_for_path", False, "answer no odometry until a first valid path has "
             "arrived (scenario runs: the simulator then holds t_0 until the path is known, so "
             "the start does not depend on discovery timing)")
+        period = declare(self, "status_period", 0.5,
+                         "s of simulated time between two /usm/status (0 = every tick); a "
+                         "change of path_complete or active_segment is always sent", 0.0, 3600.0)
+        self.status_rate = StatusRate(int(round(period * 1e9)), ("path_complete", "active_segment"))
         self.look_ahead = params.look_ahead
         self.guidance = WlosGuidance(params)
         self.last_stamp: int | None = None
@@ -117,9 +124,10 @@ class WlosNode(Node):
     def _send(self) -> None:
         for publisher, out_msg in zip((self.pub_cmd, self.pub_los, self.pub_status),
                                       self.last_outputs):
-            publisher.publish(out_msg)
+            if out_msg is not None:
+                publisher.publish(out_msg)
 
-    def _status(self, stamp: int, out: WlosOutput | None) -> DiagnosticArray:
+    def _status(self, stamp: int, out: WlosOutput | None) -> DiagnosticArray | None:
         if out is None:
             values = {"path_complete": "false", "waypoints": "0"}
             level, message = DiagnosticStatus.WARN, "no path"
@@ -131,6 +139,8 @@ class WlosNode(Node):
                       "waypoints": str(len(self.guidance.waypoints))}
             level = DiagnosticStatus.OK
             message = "path complete" if out.path_complete else "following"
+        if not self.status_rate.due(stamp, level, message, values):
+            return None
         return status_array(NODE_NAME, stamp, values, message, level)
 
 

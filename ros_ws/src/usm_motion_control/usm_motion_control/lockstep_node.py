@@ -10,6 +10,10 @@ subscriber matched: a trigger input carrying the stamp last answered is
 answered again with the same messages, without computing (integrators are
 never fed twice).
 
+Every answer may carry a ``/usm/status``; :class:`~usm_msgs_py.status_rate.StatusRate`
+lets through one per ``status_period`` of simulated time and any that changes
+(parameter ``status_period``; the subclass names its event keys).
+
 A subclass declares its parameters, creates its publishers, then calls
 :meth:`LockstepNode.subscribe_inputs`; it overrides :meth:`on_model` (called
 once the model is built) and :meth:`on_tick`, and :meth:`ready` when it needs
@@ -30,6 +34,8 @@ from std_msgs.msg import String
 from usm_msgs_py import contract
 from usm_msgs_py.convert import status_array, time_from_msg
 from usm_msgs_py.lockstep import StampMatcher
+from usm_msgs_py.node_tools import declare
+from usm_msgs_py.status_rate import StatusRate
 
 from .kinematics import UsmKinematics
 
@@ -53,11 +59,18 @@ class LockstepNode(Node):
     (otherwise the first good one is kept, unparsed repeats ignored).
     ``warn_without_model``: inputs arriving before the model are reported with
     a throttled warning (otherwise silently left for the simulator's re-send).
+    ``status_events``: status keys published on the tick they change.
     """
 
     def __init__(self, node_name: str, replace_model: bool = False,
-                 warn_without_model: bool = False) -> None:
+                 warn_without_model: bool = False, status_events: Sequence[str] = ()) -> None:
         super().__init__(node_name)
+        period = declare(self, "status_period", 0.5,
+                         "s of simulated time between two /usm/status of this node (0 = every "
+                         "tick); a status that changes level, message or an event key is "
+                         f"always sent (event keys: {', '.join(status_events) or 'none'})",
+                         0.0, 3600.0)
+        self.status_rate = StatusRate(int(round(period * 1e9)), status_events)
         self.node_name = node_name
         self.replace_model = replace_model
         self.warn_without_model = warn_without_model
@@ -94,17 +107,21 @@ class LockstepNode(Node):
         raise NotImplementedError
 
     # -- helpers ----------------------------------------------------------------------
-    def send(self, stamp: int, *outputs: tuple[Publisher, Any]) -> None:
-        """Publish ``(publisher, message)`` pairs as the answer to ``stamp``; they are
-        re-sent when the trigger input repeats that stamp."""
-        self._answer = (stamp, outputs)
-        for publisher, msg in outputs:
+    def send(self, stamp: int, *outputs: tuple[Publisher, Any] | None) -> None:
+        """Publish ``(publisher, message)`` pairs (None: nothing) as the answer to
+        ``stamp``; they are re-sent when the trigger input repeats that stamp."""
+        sent = tuple(o for o in outputs if o is not None)
+        self._answer = (stamp, sent)
+        for publisher, msg in sent:
             publisher.publish(msg)
 
     def status(self, stamp: int, values: Mapping[str, str], message: str,
-               level: bytes = DiagnosticStatus.OK) -> tuple[Publisher, DiagnosticArray]:
-        """The ``/usm/status`` output of the answer to ``stamp``, for :meth:`send`: every
-        answer carries one, so a repeated stamp re-sends it with the rest."""
+               level: bytes = DiagnosticStatus.OK) -> tuple[Publisher, DiagnosticArray] | None:
+        """The ``/usm/status`` output of the answer to ``stamp`` for :meth:`send`, or
+        None when :attr:`status_rate` holds it back; a repeated stamp re-sends what
+        its answer had."""
+        if not self.status_rate.due(stamp, level, message, values):
+            return None
         return self.pub_status, status_array(self.node_name, stamp, values, message, level)
 
     # -- callbacks --------------------------------------------------------------------

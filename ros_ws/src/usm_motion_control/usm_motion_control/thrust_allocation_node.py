@@ -91,7 +91,7 @@ class ThrustAllocationNode(LockstepNode):
         self.last_thrust = result.thrust
         self._send_thrust(stamp, result.thrust, self._report(stamp, result))
 
-    def _report(self, stamp: int, result: Allocation) -> tuple[Publisher, DiagnosticArray]:
+    def _report(self, stamp: int, result: Allocation) -> tuple[Publisher, DiagnosticArray] | None:
         saturated = [n for n, s in zip(self.kin.thruster_names, result.saturated) if s]
         values = {"achievable": str(result.achievable).lower(),
                   "residual_force": f"{np.linalg.norm(result.residual[:3]):.6f}",

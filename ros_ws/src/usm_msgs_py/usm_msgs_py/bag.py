@@ -22,7 +22,7 @@ rosbag2 metadata record and the final ``metadata.yaml``.
 
 Timestamps: ``log_time`` is the receive time of the recorder (wall clock,
 ns since the epoch, like ``ros2 bag record`` without ``--use-sim-time``),
-``publish_time`` the source time stamp from the middleware. Simulated time is
+``publish_time`` the source time stamp where known, else the log time. Simulated time is
 in the messages (``/clock``, header stamps).
 
 No rclpy import: the analysis reads bags offline with this module.
@@ -45,7 +45,7 @@ from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness,
 from rosbags.rosbag2.metadata import dump_qos_v9
 from rosbags.typesys import Stores, get_typestore
 from rosbags.typesys.store import Typestore
-from ruamel.yaml import YAML
+import yaml
 
 ROSBAG2_VERSION = 9
 DEFAULT_CHUNK_SIZE = 256 * 1024        # bytes; flush() also closes chunks on a timer
@@ -270,11 +270,10 @@ class BagWriter:
 
 
 def _yaml_text(data: Any) -> str:
-    yaml = YAML(typ="safe")
-    yaml.default_flow_style = False
-    stream = StringIO()
-    yaml.dump(data, stream)
-    return stream.getvalue().strip()
+    """Block-style YAML through libyaml (the recorder rewrites metadata.yaml at
+    every flush: a pure-Python emitter cost a fifth of its CPU time)."""
+    return yaml.dump(data, Dumper=yaml.CSafeDumper, default_flow_style=False,
+                     sort_keys=False).strip()
 
 
 # -- reading ---------------------------------------------------------------------------------

@@ -7,6 +7,13 @@ declares a parameter with a description and a range, so it shows in
 ``run_node(MyNode)`` is the body of every console-script ``main``: it spins the
 node until SIGINT or SIGTERM, then destroys it and shuts rclpy down cleanly
 (``node.on_shutdown()`` runs first if the node defines it, e.g. to close a bag).
+
+Executor: rclpy's ``EventsExecutor`` (``rclpy.experimental``, implemented in
+C++): a callback costs a fraction of what the Python ``SingleThreadedExecutor``
+spends rebuilding its wait set every time, which was half of every node's CPU
+time in the lockstep graph (README, "Speed"). Its ``spin()`` does not return
+when a signal shuts the context down, so the nodes spin it one event at a time
+and re-check the context.
 """
 from __future__ import annotations
 
@@ -18,7 +25,8 @@ from typing import Any
 import rclpy
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange,
                                 ParameterDescriptor)
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
+from rclpy.experimental import EventsExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -87,7 +95,7 @@ def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None) -> 
     rclpy.init(args=list(args) if args is not None else sys.argv)
     node = None
     try:
-        executor = SingleThreadedExecutor()
+        executor = EventsExecutor()
         node = factory()
         executor.add_node(node)
         signal.pthread_sigmask(signal.SIG_SETMASK, unblocked)   # a held signal lands here
@@ -110,7 +118,7 @@ def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None) -> 
 
 
 def set_remote_parameter(node: Node, target: str, name: str, value: Any, timeout: float,
-                         executor: SingleThreadedExecutor | None = None) -> str | None:
+                         executor: Executor | None = None) -> str | None:
     """Set parameter ``name`` of node ``target``, as ``ros2 param set`` does.
 
     Calls ``/<target>/set_parameters`` and spins until the answer or ``timeout``

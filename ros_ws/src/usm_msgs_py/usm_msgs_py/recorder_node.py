@@ -38,6 +38,9 @@ started are recorded); best-effort publishers get a best-effort subscription,
 everything else reliable. Every subscription has a deep queue
 (:func:`recording_qos`), so a recorder that falls behind for a moment loses
 nothing. The bag is finalised on SIGINT/SIGTERM (``on_shutdown``).
+Each message's ``log_time`` is its receive time; its ``publish_time`` is the
+same (the events executor hands a callback no message info; MCAP asks for
+the log time where the publish time is not known).
 """
 from __future__ import annotations
 
@@ -208,12 +211,12 @@ class RecorderNode(Node):
     def _callback(self, topic: str):
         writer = self.writer
 
-        def record(data: bytes, info: Any) -> None:
+        def record(data: bytes) -> None:
             if not writer.closed:
-                writer.write(topic, time.time_ns(), data, info.get("source_timestamp"))
+                writer.write(topic, time.time_ns(), data)
 
-        def record_status(data: bytes, info: Any) -> None:
-            record(data, info)          # recorded as received, whatever follows
+        def record_status(data: bytes) -> None:
+            record(data)                # recorded as received, whatever follows
             try:
                 msg = deserialize_message(data, DiagnosticArray)
             except Exception as exc:  # noqa: BLE001 - bytes from the wire: report, keep recording

@@ -250,9 +250,10 @@ class SimNode(Node):
                     self._hold_paused()
                     pace = _Pacer(self.sim.config.control_period / self.rtf_target)
                     continue
+                counts = None
                 if self.mode == "lockstep":
-                    self._wait_for_commands(self.sim.t_ns, self.lockstep_timeout)
-                self._apply_commands()
+                    counts = self._wait_for_commands(self.sim.t_ns, self.lockstep_timeout)
+                self._apply_commands(counts)
                 # the passive viewer renders from its own thread: step under its lock
                 with self._viewer.lock() if self._viewer is not None else nullcontext():
                     self.sim.step()
@@ -321,12 +322,23 @@ class SimNode(Node):
             if not paused:
                 return
 
-    def _wait_for_commands(self, t_ns: int, timeout: float) -> None:
-        """Lockstep: wait for commands stamped t_ns on command topics with publishers."""
-        deadline = time.monotonic() + timeout
+    def _publisher_counts(self) -> dict[str, int]:
+        """Publishers of each command topic (a graph query: asked at most once per
+        WAIT_SLICE while waiting, and once per tick otherwise)."""
+        return {topic: self.count_publishers(topic) for topic in COMMAND_TOPICS}
+
+    def _wait_for_commands(self, t_ns: int, timeout: float) -> dict[str, int]:
+        """Lockstep: wait for commands stamped t_ns on command topics with publishers;
+        returns the publisher counts last seen."""
+        start = time.monotonic()
+        deadline = start + timeout
+        counts, counted = self._publisher_counts(), start
         waited = False
         while not self._stop.is_set():
-            live = [t for t in COMMAND_TOPICS if self.count_publishers(t) > 0]
+            now = time.monotonic()
+            if now - counted >= WAIT_SLICE:
+                counts, counted = self._publisher_counts(), now
+            live = [t for t in COMMAND_TOPICS if counts[t] > 0]
             with self._lock:
                 for topic in live:
                     self._inputs[topic].had_publishers = True
@@ -345,11 +357,14 @@ class SimNode(Node):
                 self._lock.wait(min(remaining, WAIT_SLICE))
         if waited:
             self.counters["lockstep_waits"] += 1
+        return counts
 
-    def _apply_commands(self) -> None:
-        """Hand the latest valid commands to the simulation; watchdog and lost publishers."""
+    def _apply_commands(self, publishers: dict[str, int] | None = None) -> None:
+        """Hand the latest valid commands to the simulation; watchdog and lost publishers
+        (``publishers``: this tick's counts if known, else asked now)."""
         now, t_ns = time.monotonic(), self.sim.t_ns
-        publishers = {topic: self.count_publishers(topic) for topic in COMMAND_TOPICS}
+        if publishers is None:
+            publishers = self._publisher_counts()
         with self._lock:
             thrust, q_ref, qd_ref = self._thrust.copy(), self._q_ref.copy(), self._qd_ref.copy()
             stale = {}
