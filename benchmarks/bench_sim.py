@@ -8,6 +8,11 @@
   control period divided by its 25 steps (our per-step Python work included).
 * ``mj_step_us``: median of ``mujoco.mj_step`` alone on the same model, so
   the Python overhead can be read off.
+* ``hydro_step_us``: median of one call of the per-step hydrodynamics
+  (``HydroForces.apply``: strip-theory drag, buoyancy couple, axial added mass)
+  on the swimming robot's state.
+* ``ellipsoid_mj_step_us``: ``mj_step`` with MuJoCo's ellipsoid drag model
+  instead (the strip model leaves MuJoCo only its added-mass terms).
 """
 from __future__ import annotations
 
@@ -23,7 +28,8 @@ sys.path.insert(0, str(pathlib.Path(__file__).parent))
 from run import Figure  # noqa: E402
 
 from usm_sim.scenarios import open_scenario  # noqa: E402
-from usm_sim.simulation import Simulation  # noqa: E402
+from usm_sim.hydrodynamics import HydroParams  # noqa: E402
+from usm_sim.simulation import SimConfig, Simulation  # noqa: E402
 
 
 def _swimming(sim: Simulation) -> None:
@@ -44,13 +50,27 @@ def measure() -> list[Figure]:
             sim.step()
             per_step.append((time.perf_counter() - t0) / sim.config.substeps)
         rtfs.append(10.0 / (time.perf_counter() - start))
+    raw = {}
+    for drag in ("strip", "ellipsoid"):
+        sim = Simulation(scenario, SimConfig(hydro=HydroParams(drag=drag)))
+        _swimming(sim)
+        sim.run(1.0)
+        raw[drag] = []
+        for _ in range(2000):
+            t0 = time.perf_counter()
+            mujoco.mj_step(sim.model, sim.data)
+            raw[drag].append(time.perf_counter() - t0)
     sim = Simulation(scenario)
     _swimming(sim)
-    raw = []
+    sim.run(1.0)
+    bodies, velocity = sim.hydro_inputs()
+    hydro = []
     for _ in range(2000):
         t0 = time.perf_counter()
-        mujoco.mj_step(sim.model, sim.data)
-        raw.append(time.perf_counter() - t0)
+        sim.hydro.apply(sim.data.xmat[bodies], sim.data.sensordata[velocity].reshape(-1, 6))
+        hydro.append(time.perf_counter() - t0)
     return [Figure("sim_real_time_factor", max(rtfs), "x"),
             Figure("physics_step_us", statistics.median(per_step) * 1e6, "us"),
-            Figure("mj_step_us", statistics.median(raw) * 1e6, "us")]
+            Figure("mj_step_us", statistics.median(raw["strip"]) * 1e6, "us"),
+            Figure("hydro_step_us", statistics.median(hydro) * 1e6, "us"),
+            Figure("ellipsoid_mj_step_us", statistics.median(raw["ellipsoid"]) * 1e6, "us")]

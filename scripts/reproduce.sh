@@ -2,36 +2,55 @@
 # Reproduce Table 5.2 of the thesis: run `waypoint_navigation` with the
 # configuration controller (CC) disabled and enabled, and print the integrated
 # path deviation and thruster actuation of both runs, their ratio, and the
-# steady-state path error after the last turn.
+# steady-state path error after the last turn. This is done for each gain set:
+# `table_5_1`, the dynamic controller's gains exactly as Table 5.1 prints them
+# (K_P = diag(0.5, 0.5, 0.5, 0.13, 0.12, 0.12), K_D read as K_I =
+# diag(0, 0, 0, 0.13, 0.13, 0.13)), and `tuned`, the scenario's own.
 #
-#   scripts/reproduce.sh [--out DIR] [--scenario NAME_OR_FILE] [--set NODE.PARAM=V ...]
+#   scripts/reproduce.sh [--out DIR] [--gains tuned|table_5_1|both] [--scenario NAME_OR_FILE]
+#                        [--set NODE.PARAM=V ...]
 #
-# DIR defaults to runs/reproduce/<timestamp>; each run goes to DIR/cc_disabled
-# and DIR/cc_enabled (bag, metrics.json, plots/). Extra --set overrides apply to
-# both runs. The table is also written to DIR/table.md.
+# DIR defaults to runs/reproduce/<timestamp>; each run goes to DIR/<gains>/cc_disabled
+# and DIR/<gains>/cc_enabled (bag, metrics.json, plots/). Extra --set overrides apply
+# to every run. Each table is also written to DIR/<gains>/table.md.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 out="$root/runs/reproduce/$(date +%Y%m%d-%H%M%S)"
 scenario="waypoint_navigation"
+gains="both"
 extra=()
 while [[ $# -gt 0 ]]; do
   case "$1" in
     --out) out="$2"; shift 2 ;;
     --scenario) scenario="$2"; shift 2 ;;
+    --gains) gains="$2"; shift 2 ;;
     --set) extra+=(--set "$2"); shift 2 ;;
-    -h|--help) sed -n '2,12p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,17p' "$0"; exit 0 ;;
     *) echo "reproduce.sh: unknown argument $1 (see --help)" >&2; exit 2 ;;
   esac
 done
+case "$gains" in
+  both) gain_sets=(table_5_1 tuned) ;;
+  tuned|table_5_1) gain_sets=("$gains") ;;
+  *) echo "reproduce.sh: --gains must be tuned, table_5_1 or both, got '$gains'" >&2; exit 2 ;;
+esac
 "$root/scripts/setup.sh"
-mkdir -p "$out"
+for set in "${gain_sets[@]}"; do
+gain_args=()
+if [[ $set == table_5_1 ]]; then
+  gain_args=(--set "dynamic_controller.kp=[0.5, 0.5, 0.5, 0.13, 0.12, 0.12]"
+             --set "dynamic_controller.ki=[0.0, 0.0, 0.0, 0.13, 0.13, 0.13]")
+fi
+mkdir -p "$out/$set"
 for case in disabled enabled; do
   flag=$([[ $case == enabled ]] && echo true || echo false)
-  echo "reproduce.sh: $scenario with the configuration controller $case -> $out/cc_$case"
-  "$root/scripts/run_scenario.sh" "$scenario" --out "$out/cc_$case" \
-    --set "configuration_controller.enabled=$flag" ${extra[@]+"${extra[@]}"}
+  echo "reproduce.sh: $scenario, gains $set, configuration controller $case -> $out/$set/cc_$case"
+  "$root/scripts/run_scenario.sh" "$scenario" --out "$out/$set/cc_$case" \
+    --set "configuration_controller.enabled=$flag" ${gain_args[@]+"${gain_args[@]}"} \
+    ${extra[@]+"${extra[@]}"}
 done
-"$root/.venv/bin/python" - "$out" <<'EOF'
+echo "reproduce.sh: gains $set"
+"$root/.venv/bin/python" - "$out/$set" <<'EOF'
 import json
 import sys
 from pathlib import Path
@@ -92,3 +111,4 @@ fig.savefig(out / "comparison.png", dpi=110)
 print(f"reproduce.sh: comparison plot {out / 'comparison.png'}")
 print(f"\nreproduce.sh: runs and plots in {out}/cc_disabled and {out}/cc_enabled; table in {out}/table.md")
 EOF
+done

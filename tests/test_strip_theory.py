@@ -151,8 +151,8 @@ def test_the_simulation_applies_the_same_strip_wrench_as_the_model():
     expected = np.einsum("nij,nkj->nki", rotation, local).reshape(-1, 6)
     mujoco.mj_step1(sim.model, sim.data)
     order = np.argsort(sim.world.link_body_ids)
-    applied = sim.hydro.apply(sim.data.xmat[sim._bodies],
-                              sim.data.sensordata[sim._velocity].reshape(-1, 6))
+    bodies, block = sim.hydro_inputs()
+    applied = sim.hydro.apply(sim.data.xmat[bodies], sim.data.sensordata[block].reshape(-1, 6))
     np.testing.assert_allclose(applied, expected[order], atol=1e-10)
 
 

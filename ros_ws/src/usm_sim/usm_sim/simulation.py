@@ -262,6 +262,11 @@ class Simulation:
     def joint_reference(self) -> np.ndarray:
         return self.reference.position.copy()
 
+    def hydro_inputs(self) -> tuple[slice | np.ndarray, slice]:
+        """What :meth:`step` hands :meth:`HydroForces.apply`: the link bodies' rows of
+        ``data.xmat`` and the sensordata slice of their [v, omega] block."""
+        return self._bodies, self._velocity
+
     # -- stepping --------------------------------------------------------------------
     def step(self) -> None:
         """Advance one control period."""
