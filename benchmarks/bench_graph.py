@@ -1,10 +1,11 @@
 """Whole node graph in lockstep: simulated seconds per wall-clock second.
 
-Runs ``waypoint_navigation`` through the scenario runner (every node its own
-process: simulator, WLOS guidance, configuration controller, dynamic
-controller, thrust allocation, recorder) for a bounded simulated time, and
-reports the real-time factor the analysis derives from the run, and the wall
-time of the whole run including start-up and shutdown.
+Runs ``waypoint_navigation`` through the scenario runner for a bounded
+simulated time, the recorder on, in both modes: every node its own process
+(simulator, WLOS guidance, configuration controller, dynamic controller,
+thrust allocation, recorder), and ``--composed`` (all of them in one process
+on one executor). Reports the real-time factor the analysis derives from the
+run, and the wall time of the whole run including start-up and shutdown.
 """
 from __future__ import annotations
 
@@ -26,6 +27,16 @@ SIM_SECONDS = 40.0
 
 
 def measure() -> list[Figure]:
+    separate_rtf, separate_wall = _run()
+    composed_rtf, composed_wall = _run("--composed")
+    unit = f"s (for {SIM_SECONDS:g} s simulated, with start-up)"
+    return [Figure("graph_real_time_factor", separate_rtf, "sim_s/wall_s"),
+            Figure("graph_run_wall_time", separate_wall, unit),
+            Figure("graph_composed_real_time_factor", composed_rtf, "sim_s/wall_s"),
+            Figure("graph_composed_run_wall_time", composed_wall, unit)]
+
+
+def _run(*extra: str) -> tuple[float, float]:
     from usm_sim.scenarios import resolve_scenario
     scenario = yaml.safe_load(resolve_scenario("waypoint_navigation").read_text())
     scenario.update(name="waypoint_navigation_bench", duration=SIM_SECONDS)
@@ -36,7 +47,7 @@ def measure() -> list[Figure]:
         path.write_text(yaml.safe_dump(scenario))
         start = time.monotonic()
         proc = subprocess.run([str(REPO / "scripts" / "run_scenario.sh"), str(path),
-                               "--out", str(tmp / "run")], capture_output=True, text=True)
+                               "--out", str(tmp / "run"), *extra], capture_output=True, text=True)
         wall = time.monotonic() - start
         if proc.returncode != 0:
             raise RuntimeError(f"run_scenario failed ({proc.returncode}):\n{proc.stdout[-2000:]}"
@@ -46,5 +57,4 @@ def measure() -> list[Figure]:
     if rtf is None:   # bag stamped with simulated time: the runner's last progress line
         rates = re.findall(r"real-time factor\s+([0-9.]+)", proc.stdout)
         rtf = float(rates[-1]) if rates else metrics["sim_time"] / wall
-    return [Figure("graph_real_time_factor", float(rtf), "sim_s/wall_s"),
-            Figure("graph_run_wall_time", wall, f"s (for {SIM_SECONDS:g} s simulated, with start-up)")]
+    return float(rtf), wall

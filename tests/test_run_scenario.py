@@ -118,7 +118,8 @@ def test_bad_scenario_and_missing_node_fail_clearly(tmp_path, capsys, monkeypatc
     # a mode whose node module does not exist (yet) names it and starts nothing
     spec = run_scenario.NODES["ca_planner"]
     monkeypatch.setitem(run_scenario.NODES, "ca_planner",
-                        run_scenario.NodeSpec(spec.name, spec.executable, "usm_guidance.not_written_yet"))
+                        run_scenario.NodeSpec(spec.name, spec.executable, "usm_guidance.not_written_yet",
+                                             spec.node_class))
     assert run_scenario.main(["single_obstacle_head_only", "--out", str(tmp_path / "o2")]) == 2
     err = capsys.readouterr().err
     assert "usm_ca_planner (usm_guidance.not_written_yet)" in err and "do not exist yet" in err
@@ -224,6 +225,31 @@ def test_two_lockstep_runs_give_identical_metrics(ros_env, tmp_path):
     assert runs[0]["analysed_until"] is not None
     assert runs[0]["sim_time"] == pytest.approx(runs[0]["analysed_until"], abs=1e-9)
     assert runs[0] == runs[1]
+
+
+def _metrics_without_wall_clock(out: Path) -> dict:
+    metrics = json.loads((out / "metrics.json").read_text())
+    for wall_clock_key in ("bag", "wall_time", "real_time_factor"):
+        metrics.pop(wall_clock_key)
+    return metrics
+
+
+def test_composed_and_separate_processes_give_identical_metrics(ros_env, tmp_path):
+    """--composed runs every node in one process (usm_composed); the lockstep run
+    and its metrics are the same as with one process per node."""
+    scenario = short_scenario(tmp_path, name="waypoint_navigation", duration=4.0)
+    runs = {}
+    for mode, extra in (("separate", ()), ("composed", ("--composed",))):
+        runner = start_runner(ros_env, scenario, tmp_path / mode, *extra)
+        output, _ = runner.communicate(timeout=200)
+        assert runner.returncode == 0, output
+        runs[mode] = _metrics_without_wall_clock(tmp_path / mode)
+        assert processes_mentioning(str(tmp_path / mode)) == []
+    assert (tmp_path / "composed" / "usm_composed.log").exists()
+    assert not (tmp_path / "composed" / "usm_sim.log").exists()
+    assert runs["separate"]["thruster_actuation_integral"] > 0.0
+    assert runs["separate"] == runs["composed"]
+
 
 # -- send_path / send_goal ------------------------------------------------------------------
 def test_parse_waypoints_inline_and_file(tmp_path):

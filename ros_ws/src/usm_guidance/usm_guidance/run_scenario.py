@@ -1,6 +1,6 @@
 """``usm_run_scenario``: run one scenario end to end, record it, analyse it.
 
-    usm_run_scenario SCENARIO --out DIR [--set NODE.PARAM=VALUE ...] [--realtime]
+    usm_run_scenario SCENARIO --out DIR [--set NODE.PARAM=VALUE ...] [--realtime] [--composed]
 
 SCENARIO is a YAML file or the name of a shipped scenario. What happens
 (the LOCKSTEP PROTOCOL of the architecture notes):
@@ -26,7 +26,9 @@ SCENARIO is a YAML file or the name of a shipped scenario. What happens
    comes within a re-publish of the last match, and no node's first
    messages are lost to discovery however slow the machine: a DDS writer and
    reader match separately, and only a message received proves both did.
-   Every node gets ``use_sim_time:=true``.
+   Every node gets ``use_sim_time:=true``. With ``--composed`` every node runs
+   in one process instead (``usm_composed``, one executor; the same node
+   classes, messages still over DDS), started recorder and simulator first.
 4. It watches ``/clock``, ``/usm/status``, odometry and joint states until
    the scenario's duration (simulated seconds) or a stop condition
    (``stop.goal_tolerance``: end-effector within this distance of the goal,
@@ -82,24 +84,30 @@ RECORDER = "usm_recorder"
 
 @dataclass(frozen=True)
 class NodeSpec:
-    """A node of the graph: its ROS node name, console script and module."""
+    """A node of the graph: its ROS node name, console script, module and class."""
     name: str
     executable: str
     module: str
+    node_class: str
 
 
 NODES = {
-    SIM: NodeSpec(SIM, "usm_sim_node", "usm_sim.sim_node"),
-    RECORDER: NodeSpec(RECORDER, "usm_recorder", "usm_msgs_py.recorder_node"),
-    "wlos_guidance": NodeSpec("wlos_guidance", "usm_wlos", "usm_guidance.wlos_node"),
+    SIM: NodeSpec(SIM, "usm_sim_node", "usm_sim.sim_node", "SimNode"),
+    RECORDER: NodeSpec(RECORDER, "usm_recorder", "usm_msgs_py.recorder_node", "RecorderNode"),
+    "wlos_guidance": NodeSpec("wlos_guidance", "usm_wlos", "usm_guidance.wlos_node", "WlosNode"),
     "configuration_controller": NodeSpec("configuration_controller", "usm_configuration_controller",
-                                         "usm_guidance.configuration_controller_node"),
-    "ca_planner": NodeSpec("ca_planner", "usm_ca_planner", "usm_guidance.ca_planner_node"),
+                                         "usm_guidance.configuration_controller_node",
+                                         "ConfigurationControllerNode"),
+    "ca_planner": NodeSpec("ca_planner", "usm_ca_planner", "usm_guidance.ca_planner_node",
+                           "CaPlannerNode"),
     "dynamic_controller": NodeSpec("dynamic_controller", "usm_dynamic_controller",
-                                   "usm_motion_control.dynamic_controller_node"),
+                                   "usm_motion_control.dynamic_controller_node",
+                                   "DynamicControllerNode"),
     "thrust_allocation": NodeSpec("thrust_allocation", "usm_thrust_allocation",
-                                  "usm_motion_control.thrust_allocation_node"),
+                                  "usm_motion_control.thrust_allocation_node",
+                                  "ThrustAllocationNode"),
 }
+COMPOSED = NodeSpec("usm_composed", "usm_composed", "usm_guidance.composed", "")
 CONTROLLERS = {
     "path_following": ["wlos_guidance", "configuration_controller", "dynamic_controller",
                        "thrust_allocation"],
@@ -222,14 +230,17 @@ class Processes:
     out: Path
     children: list[Child] = field(default_factory=list)
 
-    def start(self, spec: NodeSpec, params_file: Path, extra: list[str]) -> Child:
+    def start(self, spec: NodeSpec, params_files: list[Path], nodes: list[str] = ()) -> Child:
+        """Start ``spec``'s executable (with ``nodes`` as its arguments: the composed
+        one) with sim time and ``params_files``."""
         exe = Path(sys.executable).parent / spec.executable
         if not exe.exists():
             raise RunError(f"{spec.executable}: console script not found in {exe.parent} "
                            f"(run scripts/setup.sh)", 2)
         log_path = self.out / f"{spec.name}.log"
-        argv = [str(exe), "--ros-args", "-p", "use_sim_time:=true",
-                "--params-file", str(params_file), *extra]
+        argv = [str(exe), *nodes, "--ros-args", "-p", "use_sim_time:=true"]
+        for params_file in params_files:
+            argv += ["--params-file", str(params_file)]
         with open(log_path, "w") as log:
             log.write("$ " + " ".join(argv) + "\n")
             log.flush()
@@ -442,8 +453,16 @@ def run(args: argparse.Namespace) -> int:
     patterns = recorder.get("topics", DEFAULT_TOPICS)
     if not isinstance(patterns, list):
         raise RunError(f"usm_recorder.topics: must be a list of topics, got {patterns!r}", 2)
+    # The simulator starts paused: it publishes the description and re-publishes the
+    # t_0 state, so nothing runs before the controllers are up and the recorder has
+    # recorded every node's publishers.
+    params[SIM].update(scenario=str(scenario_path), paused=True,
+                       expected_commands=["/usm/thrust_cmd", "/usm/joint_cmd"])
+    if args.realtime:
+        params[SIM]["mode"] = "realtime"
+    files = {name: out / "params" / f"{name}.yaml" for name in needed}
     for name in needed:
-        write_params_file(out / "params" / f"{name}.yaml", name, params[name])
+        write_params_file(files[name], name, params[name])
 
     env, lock = ros_environment()
     os.environ.update({k: env[k] for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE",
@@ -461,20 +480,19 @@ def run(args: argparse.Namespace) -> int:
     wall_start = time.monotonic()
     try:
         watcher = Watcher(scenario)
-        procs.start(NODES[RECORDER], out / "params" / f"{RECORDER}.yaml", [])
-        _wait_for(lambda: watcher.has_subscriber(_latched_topic(scenario), RECORDER),
-                  watcher, procs, args.startup_timeout, "the recorder to subscribe")
-        sim_args = ["-p", f"scenario:={scenario_path}", "-p", "paused:=true",
-                    "-p", "expected_commands:=[/usm/thrust_cmd, /usm/joint_cmd]"]
-        if args.realtime:
-            sim_args += ["-p", "mode:=realtime"]
-        # The simulator first, paused: it publishes the description and
-        # re-publishes the t_0 state, so nothing runs before the controllers are
-        # up and the recorder has recorded every node's publishers.
-        procs.start(NODES[SIM], out / "params" / f"{SIM}.yaml", sim_args)
+        controllers = CONTROLLERS[scenario.mode]
+        if args.composed:
+            order = [RECORDER, SIM, *reversed(controllers)]
+            procs.start(COMPOSED, [files[n] for n in order], order)
+        else:
+            procs.start(NODES[RECORDER], [files[RECORDER]])
+            _wait_for(lambda: watcher.has_subscriber(_latched_topic(scenario), RECORDER),
+                      watcher, procs, args.startup_timeout, "the recorder to subscribe")
+            procs.start(NODES[SIM], [files[SIM]])
         # Downstream first: a node's outputs have their subscriber before it starts.
-        for name in reversed(CONTROLLERS[scenario.mode]):
-            procs.start(NODES[name], out / "params" / f"{name}.yaml", [])
+        for name in reversed(controllers):
+            if not args.composed:
+                procs.start(NODES[name], [files[name]])
             _wait_for(lambda: watcher.has_publisher(OUTPUTS[name], name), watcher, procs,
                       args.startup_timeout, f"{name} to come up")
         started = [RECORDER, SIM, *CONTROLLERS[scenario.mode]]
@@ -675,6 +693,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="override a node parameter (repeatable), e.g. wlos_guidance.look_ahead=2.5")
     p.add_argument("--realtime", action="store_true",
                    help="simulator steps on the wall clock instead of lockstep")
+    p.add_argument("--composed", action="store_true",
+                   help="every node in one process on one executor (usm_composed) instead of "
+                        "one process per node")
     p.add_argument("--no-analysis", action="store_true", help="record only; skip the analysis")
     p.add_argument("--startup-timeout", type=float, default=60.0,
                    help="s wall for the graph to come up (default 60)")

@@ -89,15 +89,22 @@ def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None) -> 
     always reach the main thread. ``on_shutdown`` runs after the context is
     down: close files there, do not publish.
     """
+    return run_nodes([factory], args)
+
+
+def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str] | None = None) -> int:
+    """:func:`run_node` for several nodes in one process on one executor (ROS 2
+    composition): built in the given order, shut down in reverse order."""
     for signum in _STOP_SIGNALS:
         signal.signal(signum, _note_stop_signal)
     unblocked = signal.pthread_sigmask(signal.SIG_BLOCK, _STOP_SIGNALS)
     rclpy.init(args=list(args) if args is not None else sys.argv)
-    node = None
+    nodes: list[Node] = []
     try:
         executor = EventsExecutor()
-        node = factory()
-        executor.add_node(node)
+        for factory in factories:
+            nodes.append(factory())
+            executor.add_node(nodes[-1])
         signal.pthread_sigmask(signal.SIG_SETMASK, unblocked)   # a held signal lands here
         while rclpy.ok():
             executor.spin_once(timeout_sec=_SPIN_CHECK_PERIOD)
@@ -108,7 +115,7 @@ def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None) -> 
             raise
     finally:
         signal.pthread_sigmask(signal.SIG_SETMASK, unblocked)
-        if node is not None:
+        for node in reversed(nodes):
             shutdown = getattr(node, "on_shutdown", None)
             if shutdown is not None:
                 shutdown()
