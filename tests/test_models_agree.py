@@ -41,6 +41,8 @@ def variant_description() -> RobotDescription:
             {"name": "t_c", "link": 4, "position": [0.0, 0.0, 0.0], "max_thrust": 10.0},
         ],
         "caps": [{"name": "cap_x", "link": 2, "position": [0.1, 0.02, -0.03]}],
+        "hydrodynamics": {"drag": "strip", "normal_drag": 1.0, "skin_friction": 0.004,
+                          "end_drag": 0.9, "stations": 3},
     })
 
 

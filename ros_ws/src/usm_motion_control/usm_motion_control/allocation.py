@@ -9,8 +9,11 @@ in ``base_link``: tau = T(q) u. Two allocators:
     limits; clipping afterwards changes the wrench in every direction.
 
 ``box_allocation`` (beyond the thesis, the default):
-    1. the exact minimum-norm solution u0 = T^+ tau (rank-revealing SVD); if
-       it is within the limits it is the answer (T u = tau to rounding);
+    1. the exact minimum-norm solution u0 = T^+ tau; if it is within the
+       limits it is the answer (T u = tau to rounding). For T of full row
+       rank T^+ = T^T (T T^T)^-1, solved as one 6 x 6 system; should that
+       leave a residual (T near rank deficiency, where the normal equations
+       square the condition number), a rank-revealing SVD gives u0 instead;
     2. otherwise the bounded least-squares problem
            min ||T u - tau||^2 + mu^2 ||u||^2  s.t.  -u_max <= u <= u_max
        solved exactly by scipy's BVLS active-set method, with a tiny mu
@@ -71,12 +74,23 @@ def damped_pinv_allocation(T: np.ndarray, tau: np.ndarray, u_max: np.ndarray,
     return _result(T, tau, np.clip(u, -u_max, u_max), u_max)
 
 
+def _minimum_norm(T: np.ndarray, tau: np.ndarray) -> np.ndarray:
+    """u0 = T^+ tau: the normal equations when they are exact, else the SVD."""
+    try:
+        u0 = T.T @ np.linalg.solve(T @ T.T, tau)
+        if np.linalg.norm(T @ u0 - tau) <= ACHIEVABLE_TOL * 1e-3 * max(1.0, float(np.linalg.norm(tau))):
+            return u0
+    except np.linalg.LinAlgError:
+        pass
+    U, s, Vt = np.linalg.svd(T, full_matrices=False)
+    keep = s > _SVD_TOL * max(1.0, s[0])
+    return Vt[keep].T @ ((U[:, keep].T @ tau) / s[keep])
+
+
 def box_allocation(T: np.ndarray, tau: np.ndarray, u_max: np.ndarray) -> Allocation:
     """Limits-respecting allocation with redistribution (module docstring)."""
     T, tau, u_max = _check(T, tau, u_max)
-    U, s, Vt = np.linalg.svd(T, full_matrices=False)
-    keep = s > _SVD_TOL * max(1.0, s[0])
-    u0 = Vt[keep].T @ ((U[:, keep].T @ tau) / s[keep])
+    u0 = _minimum_norm(T, tau)
     if np.all(np.abs(u0) <= u_max):
         return _result(T, tau, u0, u_max)
     m = T.shape[1]
