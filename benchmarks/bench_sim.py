@@ -11,8 +11,9 @@
 * ``hydro_step_us``: median of one call of the per-step hydrodynamics
   (``HydroForces.apply``: strip-theory drag, buoyancy couple, axial added mass)
   on the swimming robot's state.
-* ``ellipsoid_mj_step_us``: ``mj_step`` with MuJoCo's ellipsoid drag model
-  instead (the strip model leaves MuJoCo only its added-mass terms).
+* ``ellipsoid_mj_step_us``, ``ellipsoid_physics_step_us``: the same with
+  MuJoCo's ellipsoid drag model instead (the strip model leaves MuJoCo only
+  its added-mass terms, so its ``mj_step`` is cheaper).
 """
 from __future__ import annotations
 
@@ -39,17 +40,8 @@ def _swimming(sim: Simulation) -> None:
 
 def measure() -> list[Figure]:
     scenario = open_scenario("straight_line")
-    rtfs, per_step = [], []
-    for _ in range(3):
-        sim = Simulation(scenario)
-        _swimming(sim)
-        ticks = int(10.0 / sim.config.control_period)
-        start = time.perf_counter()
-        for _ in range(ticks):
-            t0 = time.perf_counter()
-            sim.step()
-            per_step.append((time.perf_counter() - t0) / sim.config.substeps)
-        rtfs.append(10.0 / (time.perf_counter() - start))
+    _, ellipsoid_per_step = _stepping(scenario, "ellipsoid")
+    rtfs, per_step = _stepping(scenario, "strip")
     raw = {}
     for drag in ("strip", "ellipsoid"):
         sim = Simulation(scenario, SimConfig(hydro=HydroParams(drag=drag)))
@@ -73,4 +65,21 @@ def measure() -> list[Figure]:
             Figure("physics_step_us", statistics.median(per_step) * 1e6, "us"),
             Figure("mj_step_us", statistics.median(raw["strip"]) * 1e6, "us"),
             Figure("hydro_step_us", statistics.median(hydro) * 1e6, "us"),
-            Figure("ellipsoid_mj_step_us", statistics.median(raw["ellipsoid"]) * 1e6, "us")]
+            Figure("ellipsoid_mj_step_us", statistics.median(raw["ellipsoid"]) * 1e6, "us"),
+            Figure("ellipsoid_physics_step_us", statistics.median(ellipsoid_per_step) * 1e6, "us")]
+
+
+def _stepping(scenario, drag: str) -> tuple[list[float], list[float]]:
+    """Real-time factors of three 10 s runs and the per-physics-step times."""
+    rtfs, per_step = [], []
+    for _ in range(3):
+        sim = Simulation(scenario, SimConfig(hydro=HydroParams(drag=drag)))
+        _swimming(sim)
+        ticks = int(10.0 / sim.config.control_period)
+        start = time.perf_counter()
+        for _ in range(ticks):
+            t0 = time.perf_counter()
+            sim.step()
+            per_step.append((time.perf_counter() - t0) / sim.config.substeps)
+        rtfs.append(10.0 / (time.perf_counter() - start))
+    return rtfs, per_step

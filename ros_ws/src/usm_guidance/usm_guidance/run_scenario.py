@@ -60,6 +60,7 @@ from __future__ import annotations
 import argparse
 import ctypes
 import importlib.util
+import json
 import os
 import signal
 import subprocess
@@ -250,6 +251,17 @@ class Processes:
         child = Child(spec.name, proc, log_path)
         self.children.append(child)
         return child
+
+    def cpu_seconds(self) -> dict[str, float]:
+        """CPU time (user + system) each running child has used so far, s."""
+        out = {}
+        for child in self.children:
+            try:
+                fields = Path(f"/proc/{child.proc.pid}/stat").read_text().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            out[child.name] = (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+        return out
 
     def exited(self) -> Child | None:
         return next((c for c in self.children if c.proc.poll() is not None), None)
@@ -506,6 +518,7 @@ def run(args: argparse.Namespace) -> int:
         error = watcher.set_sim_parameter("paused", False)
         if error is not None:
             raise RunError(f"could not release the paused simulator: {error}")
+        cpu_at_release = procs.cpu_seconds()
         print(f"run_scenario: graph up, every publisher recorded; simulator released "
               f"(wall {time.monotonic() - wall_start:.1f} s)", flush=True)
         reason, stop_ns = _watch(scenario, watcher, procs, args)
@@ -516,6 +529,9 @@ def run(args: argparse.Namespace) -> int:
             print(f"run_scenario: could not freeze the simulator ({error}); the bag may miss "
                   f"its last ticks", file=sys.stderr, flush=True)
         _wait_recorder_settled(bag)
+        cpu = procs.cpu_seconds()
+        _report_cpu({n: cpu[n] - cpu_at_release.get(n, 0.0) for n in cpu}, watcher.sim_time_ns,
+                    float(params[SIM].get("control_period", 0.05)), out)
     except _Interrupted as exc:
         print(f"run_scenario: {exc} received; stopping every node", file=sys.stderr, flush=True)
         return 128 + exc.signum
@@ -548,6 +564,16 @@ def run(args: argparse.Namespace) -> int:
                 "final_distance_to_goal", "sim_time", "analysed_until", "real_time_factor"):
         print(f"  {key}: {metrics.get(key)}")
     return 0
+
+
+def _report_cpu(cpu: dict[str, float], sim_time_ns: int | None, control_period: float,
+                out: Path) -> None:
+    """Print each process's CPU time per control tick, from the simulator's release
+    to its freeze (start-up left out), and write the totals to ``out/cpu.json``."""
+    ticks = round((sim_time_ns or 0) / 1e9 / control_period)
+    (out / "cpu.json").write_text(json.dumps({"ticks": ticks, "cpu_seconds": cpu}, indent=2) + "\n")
+    per_tick = ", ".join(f"{name} {1e3 * s / max(ticks, 1):.2f}" for name, s in cpu.items())
+    print(f"run_scenario: CPU per tick [ms]: {per_tick} ({ticks} ticks)", flush=True)
 
 
 def _recorded_counts(bag: Path) -> dict[str, int] | None:
