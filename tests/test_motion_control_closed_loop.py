@@ -159,12 +159,14 @@ def test_station_keeping_in_a_current(nodes, tmp_path):
         g.close()
 
 
-SURGE = 0.5
+SURGE = 1.0        # m/s: K_P e M = 2 x 1.0 x 71.5 kg = 143 N, beyond the two 40 N surge pods
 STEP_AT = 1.0
 
 
 def test_surge_step_settles(nodes, tmp_path):
-    """A 0.5 m/s surge step at t = 1 s from rest: within 10 % in under 15 s, limits respected."""
+    """A 1 m/s surge step at t = 1 s from rest: within 10 % in under 15 s, limits respected
+    (the step saturates the surge thrusters; the dynamic controller clips its wrench to what
+    they can give, so the allocation reaches it exactly)."""
     g = run(nodes, tmp_path, lambda t: np.array([SURGE if t >= STEP_AT else 0.0, 0, 0, 0, 0, 0]),
             current=(0.0, 0.0, 0.0), duration=STEP_AT + 16.0)
     try:
@@ -178,8 +180,7 @@ def test_surge_step_settles(nodes, tmp_path):
         assert abs(u[-1] - SURGE) < 0.02
         thrust = np.array(list(g.thrust.values()))
         assert np.all(np.abs(thrust) <= 40.0 + 1e-9)
-        assert np.any(np.abs(thrust) >= 40.0 - 1e-6)      # the step (K_P and dV_ref/dt) saturates ...
-        assert not all(g.achievable.values())             # ... and the allocation said so
+        assert np.any(np.abs(thrust) >= 40.0 - 1e-6)      # the step (K_P and dV_ref/dt) saturates
         assert np.abs(v[t > STEP_AT + 10.0, 1:]).max() < 0.05   # no sway/heave/rates to speak of
         # where the allocation reported the wrench achievable, T(q) u reproduces it
         kin = UsmKinematics(to_urdf(load_description(default_description_path())))
