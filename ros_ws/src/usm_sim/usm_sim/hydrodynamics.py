@@ -182,7 +182,7 @@ class HydroForces:
 
     def __init__(self, links: list[LinkHydro], params: HydroParams, timestep: float,
                  strip: StripDrag | None = None,
-                 current: np.ndarray = np.zeros(3)) -> None:
+                 current: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> None:
         couple = np.array([link.buoyancy * params.cob_height for link in links])
         self._couple = np.column_stack([-couple, couple])
         self._delta = np.array([link.axial_remainder for link in links])

@@ -128,7 +128,7 @@ class Simulation:
                               self.desc.fluid_density, self.desc.strip,
                               head=rows.index(self.desc.n_links - 1), tail=rows.index(0))
         self.hydro = HydroForces([w.links[i] for i in order], config.hydro,
-                                 config.physics_timestep, strip, np.asarray(scenario.current))
+                                 config.physics_timestep, strip, scenario.current)
         self._bodies = _as_slice(w.link_body_ids[order])
         adr = w.velocity_adr[order]
         if not np.array_equal(adr, adr[0] + 6 * np.arange(len(adr))):
