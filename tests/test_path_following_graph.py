@@ -142,9 +142,13 @@ def test_wlos_node_outputs_every_tick_and_handles_paths(nodes):
         np.testing.assert_allclose(probe.cmd[1_000_000], 0.0)
         np.testing.assert_allclose(probe.los[1_000_000], [3.0, 0.0, 0.0])
         assert probe.status[1_000_000]["path_complete"] == "false"
-        # a path with a repeated waypoint: the duplicate is dropped, guidance runs
+        # a path with a repeated waypoint (a 0 m segment) is refused: still no path
         probe.pub_path.publish(path_to_msg(0, np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.0],
                                                         [10.0, 0.0, 0.0]])))
+        probe.settle(1.0)
+        probe.tick(1_500_000, [0.0, 0.0, 0.0])
+        np.testing.assert_allclose(probe.cmd[1_500_000], 0.0)
+        probe.pub_path.publish(path_to_msg(0, np.array([[0.0, 0.0, 0.0], [10.0, 0.0, 0.0]])))
         probe.settle(1.0)                                    # let the latched path arrive
         probe.tick(2_000_000, [1.0, 2.0, 0.0])
         np.testing.assert_allclose(probe.cmd[2_000_000][:3], [0.4, 0.0, 0.0])
@@ -176,11 +180,20 @@ def test_wlos_node_outputs_every_tick_and_handles_paths(nodes):
                                                np.zeros(6)))
         probe.settle(0.5)
         assert 3_000_000 not in probe.los
+        # an empty path stops the robot: station keeping where it is, heading kept
+        probe.pub_path.publish(path_to_msg(0, np.zeros((0, 3))))
+        probe.settle(1.0)
+        probe.tick(5_000_000, [1.0, 2.0, -4.0])
+        probe.tick(6_000_000, [1.5, 2.0, -4.0])              # pushed 0.5 m forward
+        assert probe.status[5_000_000]["holding"] == "true"
+        np.testing.assert_allclose(probe.cmd[5_000_000], 0.0, atol=1e-12)
+        assert probe.cmd[6_000_000][0] == pytest.approx(-0.3 * 0.5)   # back, K_hold 0.3
     finally:
         probe.close()
     assert proc.poll() is None                               # still running
     log = (nodes.log_dir / "wlos.log").read_text()
-    assert "dropped 1 repeated" in log and "not finite" in log
+    assert "segment 0 (waypoint 0 to 1) is 0 m long" in log and "not finite" in log
+    assert "empty path: stopping" in log
 
 
 def test_wlos_node_waits_for_the_path_when_asked(nodes):

@@ -140,26 +140,90 @@ def test_segment_shorter_than_acceptance_radius_is_not_skipped_from_afar():
     assert g.update(np.array([9.0, 6.0, 0.0]), UPRIGHT).active_segment == 1
     assert g.update(np.array([10.2, 6.0, 0.0]), UPRIGHT).active_segment == 2   # s >= 0
 
-def test_new_path_restarts_on_first_segment():
+def test_a_new_path_mid_run_starts_on_its_nearest_segment():
     g = WlosGuidance(WlosParams())
     g.set_path(np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0]]))
     assert g.update(np.array([2.0, 0.0, 0.0]), UPRIGHT).active_segment == 1
-    g.set_path(np.array([[0.0, 0.0, 0.0], [0.0, 0.0, -10.0]]))
-    out = g.update(np.array([2.0, 0.0, 0.0]), UPRIGHT)
-    assert out.active_segment == 0 and not out.path_complete
+    # the base is beside the third segment of the new path
+    g.set_path(np.array([[0.0, 0.0, 0.0], [0.0, 10.0, 0.0], [10.0, 10.0, 0.0],
+                         [10.0, 0.0, 0.0]]))
+    out = g.update(np.array([9.0, 3.0, 0.0]), UPRIGHT)
+    assert out.active_segment == 2 and not out.path_complete
+    # the first path of a run starts on its first segment, wherever the base is
+    first = WlosGuidance(WlosParams())
+    first.set_path(np.array([[0.0, 0.0, 0.0], [0.0, 10.0, 0.0], [10.0, 10.0, 0.0]]))
+    assert first.update(np.array([9.0, 9.0, 0.0]), UPRIGHT).active_segment == 0
+
+
+def test_end_of_path_holds_station_at_the_last_waypoint():
+    g = WlosGuidance(WlosParams(surge_speed=0.5, hold_gain=0.3))
+    g.set_path(np.array([[0.0, 0.0, 0.0], [10.0, 0.0, 0.0]]))
+    assert not g.update(np.array([9.0, 0.0, 0.0]), UPRIGHT).holding
+    out = g.update(np.array([10.5, 0.2, 0.0]), UPRIGHT)          # passed the last waypoint
+    assert out.path_complete and out.holding
+    np.testing.assert_allclose(out.cmd_vel[:3], 0.3 * np.array([-0.5, -0.2, 0.0]))
+    np.testing.assert_allclose(out.cmd_vel[3:], 0.0, atol=1e-12)  # heading = the last segment's
+    np.testing.assert_allclose(out.los_base, [3.0, 0.0, 0.0])     # a straight body
+    far = g.update(np.array([20.0, 0.0, 0.0]), UPRIGHT)           # far off: capped at u_r
+    assert np.linalg.norm(far.cmd_vel[:3]) == pytest.approx(0.5)
+    yawed = g.update(np.array([10.0, 0.0, 0.0]), Rotation.from_euler("z", 0.3))
+    assert yawed.cmd_vel[5] == pytest.approx(-0.3)                # turns back to the heading
+    cont = WlosGuidance(WlosParams(end_behaviour="continue"))
+    cont.set_path(np.array([[0.0, 0.0, 0.0], [10.0, 0.0, 0.0]]))
+    out = cont.update(np.array([10.5, 0.0, 0.0]), UPRIGHT)
+    assert out.path_complete and not out.holding and out.cmd_vel[0] == pytest.approx(0.5)
+    with pytest.raises(ValueError, match="end_behaviour"):
+        WlosParams(end_behaviour="stop")
+
+
+def test_an_empty_path_holds_the_base_where_it_is():
+    g = WlosGuidance(WlosParams())
+    g.set_path(np.array([[0.0, 0.0, 0.0], [10.0, 0.0, 0.0]]))
+    g.update(np.array([3.0, 1.0, 0.0]), UPRIGHT)
+    g.set_path(np.zeros((0, 3)))
+    here = g.update(np.array([3.0, 1.0, 0.0]), Rotation.from_euler("z", 0.4))
+    assert here.holding and not here.path_complete
+    np.testing.assert_allclose(here.cmd_vel, 0.0, atol=1e-12)
+    pushed = g.update(np.array([3.0, 2.0, 0.0]), Rotation.from_euler("z", 0.4))
+    world = Rotation.from_euler("z", 0.4).apply(pushed.cmd_vel[:3])
+    np.testing.assert_allclose(world, [0.0, -0.3, 0.0], atol=1e-12)
+    g.set_path(np.array([[0.0, 5.0, 0.0], [10.0, 5.0, 0.0]]))   # a new path ends the stop
+    assert not g.update(np.array([3.0, 2.0, 0.0]), UPRIGHT).holding
+
+
+def test_integral_los_removes_the_cross_track_offset_of_a_current():
+    """A base that drifts sideways at the current's speed unless it crabs: with
+    ILOS the LOS vector turns into the current until the cross-track error is
+    gone; plain LOS settles with an offset. A kinematic model: the base moves at
+    u_r along its LOS direction plus the current."""
+    current = np.array([0.0, 0.2, 0.0])
+    results = {}
+    for sigma in (0.0, 1.0):
+        g = WlosGuidance(WlosParams(look_ahead=3.0, surge_speed=0.5, integral_gain=sigma))
+        g.set_path(np.array([[0.0, 0.0, 0.0], [1000.0, 0.0, 0.0]]))
+        p, dt = np.zeros(3), 0.1
+        for k in range(4000):
+            out = g.update(p, UPRIGHT, k * dt)
+            p = p + dt * (0.5 * out.los_world / np.linalg.norm(out.los_world) + current)
+        results[sigma] = p[1]
+    assert results[0.0] > 1.0                     # plain LOS: pushed off to one side
+    assert abs(results[1.0]) < 0.01               # ILOS: on the path
+    integral = g.integral
+    assert integral[1] > 0.0 and abs(integral[0]) < 1e-12
 
 
 def test_bad_paths():
-    with pytest.raises(PathError, match="at least 2 distinct"):
+    with pytest.raises(PathError, match="single waypoint"):
         clean_waypoints(np.array([[1.0, 2.0, 3.0]]))
-    with pytest.raises(PathError, match="at least 2 distinct"):
-        clean_waypoints(np.array([[1.0, 2.0, 3.0], [1.0, 2.0, 3.0]]))
+    with pytest.raises(PathError, match="all 3 waypoints are equal"):
+        clean_waypoints(np.array([[1.0, 2.0, 3.0], [1.0, 2.0, 3.0], [1.0, 2.0, 3.0]]))
     with pytest.raises(PathError, match=r"\[1\] are not finite"):
         clean_waypoints(np.array([[0.0, 0.0, 0.0], [np.nan, 0.0, 0.0]]))
     with pytest.raises(PathError, match="no waypoints"):
         clean_waypoints(np.zeros((0, 3)))
-    cleaned, dropped = clean_waypoints(np.array([[0.0, 0, 0], [0.0, 0, 0], [1.0, 0, 0], [1.0, 0, 0]]))
-    assert dropped == 2 and cleaned.shape == (2, 3)
+    with pytest.raises(PathError, match="segment 1 .* shorter than 1 mm"):
+        clean_waypoints(np.array([[0.0, 0, 0], [1.0, 0, 0], [1.0005, 0, 0], [2.0, 0, 0]]))
+    assert clean_waypoints(np.array([[0.0, 0, 0], [0.0011, 0, 0]])).shape == (2, 3)
     g = WlosGuidance(WlosParams())
     assert g.update(np.zeros(3), UPRIGHT) is None              # no path yet
     g.set_path(np.array([[0.0, 0.0, 0.0], [5.0, 0.0, 0.0]]))

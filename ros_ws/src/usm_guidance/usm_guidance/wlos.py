@@ -40,28 +40,57 @@ but never one behind its start, so a segment shorter than ``R_acc`` is not
 skipped from afar; ``R_acc = 0`` switches exactly at the end's normal plane),
 or when the base is within ``R_acc`` of the segment's end. Several segments
 may be left in one update.
-The path is complete when ``s >= L`` on the last segment; guidance then keeps
-following the extension of the last segment.
+The path is complete when ``s >= L`` on the last segment.
+
+End of the path (``end_behaviour``). ``continue``: the guidance keeps following
+the extension of the last segment (the thesis's runs ended with the
+simulation). ``hold`` (the default): station keeping at the last waypoint
+``b`` with the last segment's heading: the velocity reference is
+``R_b^T K_hold (b - p)``, its norm capped at the surge speed, and the rate
+references turn the base toward ``R_d(n)`` as above (the LOS vector handed to
+the configuration controller is ``Delta n``: a straight body). A path with no
+waypoints holds the base where it is, with its heading.
+
+New paths. A path that replaces one mid-run starts on the segment nearest the
+base (the first of equally near ones); the first path starts on its first
+segment, as in the thesis.
+
+Integral LOS (``integral_gain`` sigma > 0; Caharija et al., "Integral
+line-of-sight guidance and control of underactuated marine vehicles", IEEE
+TCST 2016, thesis ref. [5]): a current pushes the base off the path while it
+heads along it; ILOS steers the LOS vector by an integral of the cross-track
+error, so the base heads into the current (crabs) and stays on the path. With
+the cross-track vector ``e = -d`` (base off the line, perpendicular to n; its
+horizontal and vertical parts alike, the guidance being 3D) and the integral
+state ``e_i`` in the same plane:
+
+    v = -(e + sigma e_i) + Delta n,    de_i/dt = Delta e / (Delta^2 + |e + sigma e_i|^2),
+
+the paper's law, whose rate shrinks as the error grows (its anti-windup). On a
+segment switch ``e_i`` is projected onto the new segment's normal plane.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-_DUPLICATE_TOL = 1e-6   # m: consecutive waypoints closer than this are one waypoint
+MIN_SEGMENT = 1e-3      # m: a segment shorter than this is refused
+END_BEHAVIOURS = ("hold", "continue")
 
 
 class PathError(ValueError):
     """The waypoints cannot form a path (the message says why)."""
 
 
-def clean_waypoints(waypoints: np.ndarray) -> tuple[np.ndarray, int]:
-    """Validate waypoints (N x 3, world); drop consecutive duplicates.
+def clean_waypoints(waypoints: np.ndarray) -> np.ndarray:
+    """Validate waypoints (N x 3, world) as a path; return them as a float array.
 
-    Returns ``(waypoints, n_dropped)``. Raises :class:`PathError` on a wrong
-    shape, non-finite numbers, or fewer than two distinct waypoints.
+    Raises :class:`PathError` naming the reason: a wrong shape, non-finite
+    numbers, a single waypoint, all waypoints equal, or a segment shorter than
+    ``MIN_SEGMENT`` (1 mm). An empty array is not a path either (the node
+    treats it as "stop here").
     """
     w = np.asarray(waypoints, dtype=float)
     if w.ndim != 2 or w.shape[1] != 3:
@@ -71,14 +100,17 @@ def clean_waypoints(waypoints: np.ndarray) -> tuple[np.ndarray, int]:
         raise PathError(f"waypoints {bad} are not finite (NaN or inf)")
     if len(w) == 0:
         raise PathError("the path has no waypoints")
-    keep = [0]
-    for i in range(1, len(w)):
-        if np.linalg.norm(w[i] - w[keep[-1]]) >= _DUPLICATE_TOL:
-            keep.append(i)
-    if len(keep) < 2:
-        raise PathError(f"the path needs at least 2 distinct waypoints, got {len(keep)} "
-                        f"(of {len(w)} given)")
-    return w[keep], len(w) - len(keep)
+    if len(w) == 1:
+        raise PathError("a single waypoint is not a path: need at least 2")
+    if np.all(np.linalg.norm(w - w[0], axis=1) < MIN_SEGMENT):
+        raise PathError(f"all {len(w)} waypoints are equal")
+    lengths = np.linalg.norm(np.diff(w, axis=0), axis=1)
+    short = np.flatnonzero(lengths < MIN_SEGMENT)
+    if len(short):
+        k = int(short[0])
+        raise PathError(f"segment {k} (waypoint {k} to {k + 1}) is {lengths[k]:.3g} m long, "
+                        f"shorter than {MIN_SEGMENT * 1e3:g} mm")
+    return w
 
 
 def los_vector(position: np.ndarray, a: np.ndarray, b: np.ndarray,
@@ -123,6 +155,14 @@ class WlosParams:
     attitude_gain: float = 1.0     # K_att, 1/s
     max_rate: float = 0.5          # rad/s, clamp of each rate reference
     acceptance_radius: float = 0.0  # R_acc, m (switching rule)
+    end_behaviour: str = "hold"    # at the end of the path: "hold" or "continue"
+    hold_gain: float = 0.3         # K_hold, 1/s (station keeping at the last waypoint)
+    integral_gain: float = 0.0     # sigma of ILOS; 0 = plain LOS (the thesis)
+
+    def __post_init__(self) -> None:
+        if self.end_behaviour not in END_BEHAVIOURS:
+            raise ValueError(f"end_behaviour: must be one of {list(END_BEHAVIOURS)}, got "
+                             f"{self.end_behaviour!r}")
 
 
 @dataclass(frozen=True)
@@ -134,26 +174,52 @@ class WlosOutput:
     cross_track_error: float       # |d|, m
     along_track: float             # s on the active segment, m
     path_complete: bool
+    holding: bool = False          # station keeping (end of the path, or an empty path)
+    integral: np.ndarray = field(default_factory=lambda: np.zeros(3))   # ILOS e_i, world, m
 
 
 class WlosGuidance:
-    """Waypoint-following state: the path, the active segment, the switching rule."""
+    """Waypoint-following state: the path, the active segment, the switching rule,
+    the ILOS integral and the station to hold."""
 
     def __init__(self, params: WlosParams) -> None:
         self.params = params
         self.waypoints: np.ndarray | None = None
         self.segment = 0
         self.complete = False
+        self.integral = np.zeros(3)
+        self._reselect = False
+        self._station: tuple[np.ndarray, np.ndarray] | None = None   # (point, heading)
+        self._stop_here = False
+        self._last_stamp: float | None = None
 
-    def set_path(self, waypoints: np.ndarray) -> int:
-        """Replace the path (also mid-run); start on its first segment.
-
-        Returns the number of dropped duplicate waypoints; raises
-        :class:`PathError` (and keeps the old path) when the path is unusable.
+    def set_path(self, waypoints: np.ndarray) -> None:
+        """Replace the path (also mid-run). The first path starts on its first
+        segment; a later one on the segment nearest the base at the next update.
+        An empty path means "stop": hold where the base is at the next update.
+        Raises :class:`PathError` (and keeps the old path) when it is unusable.
         """
-        cleaned, dropped = clean_waypoints(waypoints)
+        w = np.asarray(waypoints, dtype=float)
+        if w.ndim == 2 and w.shape == (0, 3):
+            self._stop_here, self._station = True, None
+            return
+        cleaned = clean_waypoints(w)
+        self._reselect = self.waypoints is not None or self._stop_here
         self.waypoints, self.segment, self.complete = cleaned, 0, False
-        return dropped
+        self.integral = np.zeros(3)
+        self._station, self._stop_here = None, False
+
+    @property
+    def stopping(self) -> bool:
+        """An empty path was given: the base is held where it was."""
+        return self._stop_here
+
+    def _nearest_segment(self, position: np.ndarray) -> int:
+        w = self.waypoints
+        a, ab = w[:-1], np.diff(w, axis=0)
+        t = np.clip(np.einsum("ij,ij->i", position - a, ab) / np.einsum("ij,ij->i", ab, ab),
+                    0.0, 1.0)
+        return int(np.argmin(np.linalg.norm(a + t[:, None] * ab - position, axis=1)))
 
     def _advance(self, position: np.ndarray) -> None:
         w, r_acc = self.waypoints, self.params.acceptance_radius
@@ -167,20 +233,61 @@ class WlosGuidance:
                 if not passed:
                     return
                 self.segment += 1
+                n = (w[self.segment + 1] - w[self.segment])
+                n /= np.linalg.norm(n)
+                self.integral -= (self.integral @ n) * n      # into the new normal plane
             else:
                 self.complete = self.complete or s >= length
                 return
 
-    def update(self, position: np.ndarray, r_base: Rotation) -> WlosOutput | None:
-        """Guidance output for the base pose (world); None when there is no path."""
+    def update(self, position: np.ndarray, r_base: Rotation,
+               t: float | None = None) -> WlosOutput | None:
+        """Guidance output for the base pose (world) at time ``t`` (s; the ILOS
+        integral needs it); None when there is no path and no station."""
+        dt = 0.0 if t is None or self._last_stamp is None else max(t - self._last_stamp, 0.0)
+        self._last_stamp = t
+        if self._stop_here and self._station is None:
+            heading = r_base.apply([1.0, 0.0, 0.0])
+            self._station = (position.copy(), heading)
+        if self._station is not None:
+            return self._hold(position, r_base, *self._station, segment=0, complete=False)
         if self.waypoints is None:
             return None
+        if self._reselect:
+            self.segment, self._reselect = self._nearest_segment(position), False
         self._advance(position)
         a, b = self.waypoints[self.segment], self.waypoints[self.segment + 1]
+        if self.complete and self.params.end_behaviour == "hold":
+            return self._hold(position, r_base, b, b - a, self.segment, True)
         v, d, s = los_vector(position, a, b, self.params.look_ahead)
+        sigma = self.params.integral_gain
+        if sigma > 0.0:
+            error = -d + sigma * self.integral
+            delta = self.params.look_ahead
+            self.integral += dt * delta * (-d) / (delta**2 + error @ error)
+            v = v - sigma * self.integral
         r_error = attitude_error(r_base, desired_attitude(v))
         rates = rate_references(r_error, self.params.attitude_gain, self.params.max_rate)
         cmd = np.concatenate([[self.params.surge_speed, 0.0, 0.0], rates])
         return WlosOutput(cmd_vel=cmd, los_world=v, los_base=r_base.inv().apply(v),
                           active_segment=self.segment, cross_track_error=float(np.linalg.norm(d)),
-                          along_track=s, path_complete=self.complete)
+                          along_track=s, path_complete=self.complete,
+                          integral=self.integral.copy())
+
+    def _hold(self, position: np.ndarray, r_base: Rotation, point: np.ndarray,
+              heading: np.ndarray, segment: int, complete: bool) -> WlosOutput:
+        """Station keeping at ``point`` heading along ``heading`` (module docstring)."""
+        p = self.params
+        velocity = p.hold_gain * (point - position)
+        speed = float(np.linalg.norm(velocity))
+        if speed > p.surge_speed > 0.0:
+            velocity *= p.surge_speed / speed
+        los = p.look_ahead * heading / np.linalg.norm(heading)
+        r_error = attitude_error(r_base, desired_attitude(los))
+        rates = rate_references(r_error, p.attitude_gain, p.max_rate)
+        cmd = np.concatenate([r_base.inv().apply(velocity), rates])
+        return WlosOutput(cmd_vel=cmd, los_world=los, los_base=r_base.inv().apply(los),
+                          active_segment=segment,
+                          cross_track_error=float(np.linalg.norm(point - position)),
+                          along_track=0.0, path_complete=complete, holding=True,
+                          integral=self.integral.copy())

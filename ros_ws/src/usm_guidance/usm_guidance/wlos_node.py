@@ -9,18 +9,24 @@ tick) it publishes, stamped with the odometry's stamp:
 * ``/usm/los`` (Vector3Stamped, frame ``base_link``): the LOS vector v of
   eq. 4.2 in base axes, as the configuration controller needs it (eqs.
   4.7-4.9); without a path it is ``look_ahead * e1`` (straight ahead: no bending);
-* ``/usm/status``: active_segment, cross_track_error, along_track,
-  path_complete, waypoints; one per ``status_period`` of simulated time, and
-  on the tick that ``path_complete`` or ``active_segment`` changes
+* ``/usm/status``: active_segment, cross_track_error (while holding: the
+  distance to the held point), along_track, path_complete, holding,
+  integral (ILOS), waypoints; one per ``status_period`` of simulated time, and
+  on the tick that ``path_complete``, ``holding`` or ``active_segment`` changes
   (:class:`~usm_msgs_py.status_rate.StatusRate`).
 
 With ``wait_for_path`` (scenario runs) no odometry is answered before the
 first valid path: the simulator's start-up holds t_0 until then, so a run does
 not depend on whether the latched path or the first state arrived first.
 
-A new path replaces the old one at once. Consecutive duplicate waypoints are
-dropped with a warning; a path with fewer than two distinct or with non-finite
-waypoints is rejected with an error log and the previous path is kept.
+A new path replaces the old one at once and is followed from its segment
+nearest the base; a path with no poses stops the robot where it is (station
+keeping). A path with a NaN or inf, a single pose, all poses equal or a
+segment shorter than 1 mm is rejected with an error log naming the reason,
+and the previous path is kept. At the end of a path the base holds station at
+the last waypoint (``end_behaviour: hold``) or follows the last segment's
+extension (``continue``). ``integral_gain`` > 0 turns on integral LOS against
+currents (:mod:`usm_guidance.wlos`).
 """
 from __future__ import annotations
 
@@ -46,7 +52,7 @@ NODE_NAME = contract.WLOS_NODE
 class WlosNode(Node):
     def __init__(self) -> None:
         super().__init__(NODE_NAME)
-        params = WlosParams(
+        params = dict(
             look_ahead=declare(self, "look_ahead", 3.0, "LOS look-ahead distance Delta, m "
                                "(eq. 4.2, Table 5.1)", 0.05, 100.0),
             surge_speed=declare(self, "surge_speed", 0.5, "constant surge reference u_r, m/s "
@@ -58,17 +64,31 @@ class WlosNode(Node):
             acceptance_radius=declare(self, "acceptance_radius", 0.0, "switch to the next "
                                       "segment when the along-track coordinate is within this "
                                       "distance of the segment end (or the base is within it of "
-                                      "the end waypoint), m", 0.0, 100.0))
+                                      "the end waypoint), m", 0.0, 100.0),
+            end_behaviour=declare(self, "end_behaviour", "hold", "at the end of the path: hold "
+                                  "(station keeping at the last waypoint) or continue (follow "
+                                  "the last segment's extension)"),
+            hold_gain=declare(self, "hold_gain", 0.3, "K_hold of the station keeping, 1/s",
+                              0.0, 10.0),
+            integral_gain=declare(self, "integral_gain", 0.0, "sigma of integral LOS (Caharija "
+                                  "et al. 2016) against currents; 0 = plain LOS", 0.0, 10.0))
         self.wait_for_path = declare(
             self, "wait_for_path", False, "answer no odometry until a first valid path has "
             "arrived (scenario runs: the simulator then holds t_0 until the path is known, so "
             "the start does not depend on discovery timing)")
         period = declare(self, "status_period", 0.5,
                          "s of simulated time between two /usm/status (0 = every tick); a "
-                         "change of path_complete or active_segment is always sent", 0.0, 3600.0)
-        self.status_rate = StatusRate(int(round(period * 1e9)), ("path_complete", "active_segment"))
+                         "change of path_complete, holding or active_segment is always sent",
+                         0.0, 3600.0)
+        self.status_rate = StatusRate(int(round(period * 1e9)),
+                                      ("path_complete", "holding", "active_segment"))
+        try:
+            params = WlosParams(**params)
+            self.guidance = WlosGuidance(params)
+        except ValueError as error:
+            self.get_logger().fatal(str(error))
+            raise SystemExit(2) from None
         self.look_ahead = params.look_ahead
-        self.guidance = WlosGuidance(params)
         self.last_stamp: int | None = None
         self.last_outputs: tuple | None = None
         self.pub_cmd = self.create_publisher(TwistStamped, contract.CMD_VEL, contract.COMMAND_QOS)
@@ -81,13 +101,14 @@ class WlosNode(Node):
     def on_path(self, msg: Path) -> None:
         waypoints = path_from_msg(msg)
         try:
-            dropped = self.guidance.set_path(waypoints)
+            self.guidance.set_path(waypoints)
         except PathError as exc:
             kept = "keeping the previous path" if self.guidance.waypoints is not None else "no path"
             self.get_logger().error(f"rejected path of {len(waypoints)} waypoints: {exc}; {kept}")
             return
-        if dropped:
-            self.get_logger().warning(f"path: dropped {dropped} repeated consecutive waypoint(s)")
+        if len(waypoints) == 0:
+            self.get_logger().info("empty path: stopping, holding the base where it is")
+            return
         self.get_logger().info(f"new path: {len(self.guidance.waypoints)} waypoints, "
                                f"{len(self.guidance.waypoints) - 1} segments")
 
@@ -100,7 +121,7 @@ class WlosNode(Node):
             if stamp == self.last_stamp and self.last_outputs is not None:
                 self._send()
             return
-        if self.wait_for_path and self.guidance.waypoints is None:
+        if self.wait_for_path and self.guidance.waypoints is None and not self.guidance.stopping:
             self.get_logger().info("waiting for a path on /usm/path before answering odometry",
                                    throttle_duration_sec=2.0)
             return
@@ -110,7 +131,7 @@ class WlosNode(Node):
                                       throttle_duration_sec=1.0)
             return
         self.last_stamp = stamp
-        out = self.guidance.update(position, Rotation.from_quat(quat))
+        out = self.guidance.update(position, Rotation.from_quat(quat), stamp * 1e-9)
         if out is None:
             cmd, los = np.zeros(6), np.array([self.look_ahead, 0.0, 0.0])
         else:
@@ -132,13 +153,20 @@ class WlosNode(Node):
             values = {"path_complete": "false", "waypoints": "0"}
             level, message = DiagnosticStatus.WARN, "no path"
         else:
+            waypoints = self.guidance.waypoints
             values = {"active_segment": str(out.active_segment),
                       "cross_track_error": f"{out.cross_track_error:.6f}",
                       "along_track": f"{out.along_track:.6f}",
                       "path_complete": str(out.path_complete).lower(),
-                      "waypoints": str(len(self.guidance.waypoints))}
+                      "holding": str(out.holding).lower(),
+                      "integral": " ".join(f"{x:.6f}" for x in out.integral),
+                      "waypoints": str(0 if waypoints is None else len(waypoints))}
             level = DiagnosticStatus.OK
-            message = "path complete" if out.path_complete else "following"
+            if out.holding:
+                message = "path complete: holding at the last waypoint" if out.path_complete \
+                    else "stopped: holding"
+            else:
+                message = "path complete" if out.path_complete else "following"
         if not self.status_rate.due(stamp, level, message, values):
             return None
         return status_array(NODE_NAME, stamp, values, message, level)
