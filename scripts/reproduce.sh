@@ -13,22 +13,72 @@
 # DIR defaults to runs/reproduce/<timestamp>; each run goes to DIR/<gains>/cc_disabled
 # and DIR/<gains>/cc_enabled (bag, metrics.json, plots/). Extra --set overrides apply
 # to every run. Each table is also written to DIR/<gains>/table.md.
+#
+#   scripts/reproduce.sh --currents [--out DIR] [--set NODE.PARAM=V ...]
+#
+# instead runs straight_line_current and waypoint_navigation_current (thesis 6.2:
+# ocean currents) with plain LOS and with integral LOS (integral_gain 0.5, the
+# dynamic controller leaving sway to the current: kp, ki of v zero) and prints
+# path deviation, thrust, steady-state error and crab angle side by side
+# (DIR/currents/<scenario>/<los|ilos>, table in DIR/currents/table.md).
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 out="$root/runs/reproduce/$(date +%Y%m%d-%H%M%S)"
 scenario="waypoint_navigation"
 gains="both"
+currents=false
 extra=()
 while [[ $# -gt 0 ]]; do
   case "$1" in
     --out) out="$2"; shift 2 ;;
     --scenario) scenario="$2"; shift 2 ;;
     --gains) gains="$2"; shift 2 ;;
+    --currents) currents=true; shift ;;
     --set) extra+=(--set "$2"); shift 2 ;;
-    -h|--help) sed -n '2,17p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,25p' "$0"; exit 0 ;;
     *) echo "reproduce.sh: unknown argument $1 (see --help)" >&2; exit 2 ;;
   esac
 done
+if $currents; then
+  "$root/scripts/setup.sh"
+  ilos=(--set wlos_guidance.integral_gain=0.5
+        --set "dynamic_controller.kp=[2.0, 0.0, 2.0, 1.0, 1.0, 1.0]"
+        --set "dynamic_controller.ki=[1.5, 0.0, 1.5, 0.6, 0.6, 0.6]")
+  for name in straight_line_current waypoint_navigation_current; do
+    for law in los ilos; do
+      args=()
+      [[ $law == ilos ]] && args=("${ilos[@]}")
+      echo "reproduce.sh: $name with $law -> $out/currents/$name/$law"
+      mkdir -p "$out/currents/$name"
+      "$root/scripts/run_scenario.sh" "$name" --out "$out/currents/$name/$law" \
+        ${args[@]+"${args[@]}"} ${extra[@]+"${extra[@]}"}
+    done
+  done
+  exec "$root/.venv/bin/python" - "$out/currents" <<'EOF'
+import json
+import math
+import sys
+from pathlib import Path
+
+out = Path(sys.argv[1])
+lines = ["| scenario | guidance | path deviation [m s] | thruster actuation [N s] | "
+         "steady-state error [m] | crab angle [deg] |", "|---|---|---|---|---|---|"]
+for name in ("straight_line_current", "waypoint_navigation_current"):
+    for law, label in (("los", "LOS (DC integral sways)"), ("ilos", "ILOS (sway free)")):
+        m = json.loads((out / name / law / "metrics.json").read_text())
+        def fmt(key, scale=1.0, digits=4):
+            value = m.get(key)
+            return "never settled" if value is None else f"{scale * value:.{digits}f}"
+        lines.append(f"| {name} | {label} | {fmt('path_deviation_integral', digits=1)} | "
+                     f"{fmt('thruster_actuation_integral', digits=0)} | "
+                     f"{fmt('steady_state_path_error')} | "
+                     f"{fmt('steady_state_crab_angle', 180.0 / math.pi, 1)} |")
+table = "\n".join(lines)
+(out / "table.md").write_text(table + "\n")
+print(table)
+print(f"reproduce.sh: runs in {out}/<scenario>/<los|ilos>; table in {out}/table.md")
+EOF
+fi
 case "$gains" in
   both) gain_sets=(table_5_1 tuned) ;;
   tuned|table_5_1) gain_sets=("$gains") ;;

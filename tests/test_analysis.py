@@ -283,3 +283,16 @@ def test_compare_table_ratios(tmp_path):
     rows = {line.split()[0]: line.split() for line in table.splitlines()[1:]}
     assert rows["path_deviation_integral"][3] == "80.0"
     assert rows["thruster_actuation_integral"][3] == "85.0"
+
+
+def test_crab_angle_is_the_mean_heading_off_the_final_segment():
+    from scipy.spatial.transform import Rotation
+
+    from usm_guidance.analysis.metrics import path_metrics
+    t = np.arange(0.0, 20.0, 0.05)
+    base = np.column_stack([0.5 * t, np.full_like(t, 0.02), np.zeros_like(t)])
+    quat = Rotation.from_euler("z", np.full((len(t), 1), -0.3)).as_quat()     # heading right
+    pm = path_metrics(t, base, np.array([[0.0, 0.0, 0.0], [20.0, 0.0, 0.0]]), quat_xyzw=quat)
+    assert pm.steady_state_path_error == pytest.approx(0.02)
+    assert pm.steady_state_crab_angle == pytest.approx(-0.3)
+    assert path_metrics(t, base, np.array([[0.0, 0.0, 0.0], [20.0, 0.0, 0.0]])).steady_state_crab_angle is None

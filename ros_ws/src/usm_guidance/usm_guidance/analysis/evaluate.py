@@ -24,6 +24,7 @@ from .reader import RunData
 SIM_NODE = "usm_sim"
 CA_NODE = "ca_planner"
 METRIC_KEYS = ("path_deviation_integral", "thruster_actuation_integral", "steady_state_path_error",
+               "steady_state_crab_angle",
                "max_path_error_after_convergence", "convergence_time", "final_distance_to_goal",
                "time_to_goal", "min_cap_distance", "min_body_distance", "contacts", "sim_time",
                "wall_time", "real_time_factor")
@@ -111,12 +112,13 @@ def evaluate(run: RunData, band: float = CONVERGENCE_BAND,
     t = run.odom_t
     have_odom = len(t) > 0
     if have_odom and run.waypoints is not None and len(run.waypoints) >= 2:
-        pm = path_metrics(t, run.base_position, run.waypoints, band)
+        pm = path_metrics(t, run.base_position, run.waypoints, band, run.base_quat)
         ev.path_distance = polyline_distance(run.base_position, run.waypoints)[0]
         m.update(path_deviation_integral=pm.path_deviation_integral,
                  convergence_time=pm.convergence_time,
                  max_path_error_after_convergence=pm.max_path_error_after_convergence,
-                 steady_state_path_error=pm.steady_state_path_error)
+                 steady_state_path_error=pm.steady_state_path_error,
+                 steady_state_crab_angle=pm.steady_state_crab_angle)
     if run.thrust is not None and len(run.thrust) > 0:
         m["thruster_actuation_integral"] = actuation_integral(run.thrust.t, run.thrust.values)
 

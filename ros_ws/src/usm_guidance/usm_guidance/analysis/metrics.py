@@ -16,6 +16,10 @@ over the recorded samples):
   d left the band there (so from when the base stays within the band on
   that segment) to the end of the run; null when the base never settles
   within the band on the final segment, m.
+* ``steady_state_crab_angle``: over the same samples, the mean horizontal
+  angle from the final segment's direction to the base's x axis (positive
+  counter-clockwise seen from above), rad: how far the base heads into a
+  current to stay on the path; null like the error.
 * ``final_distance_to_goal``: at the last sample, end-effector to
   ``/usm/goal`` (collision avoidance); without a goal, base to the last
   waypoint. ``time_to_goal``: first t that distance is <= ``goal_tolerance``
@@ -39,6 +43,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from usm_motion_control.urdf_geometry import link_cylinders
 
@@ -80,17 +85,20 @@ class PathMetrics:
     convergence_time: float | None
     max_path_error_after_convergence: float | None
     steady_state_path_error: float | None
+    steady_state_crab_angle: float | None = None
 
 
 def path_metrics(t: np.ndarray, base: np.ndarray, waypoints: np.ndarray,
-                 band: float = CONVERGENCE_BAND) -> PathMetrics:
+                 band: float = CONVERGENCE_BAND,
+                 quat_xyzw: np.ndarray | None = None) -> PathMetrics:
+    """The path metrics of the module docstring (the crab angle needs ``quat_xyzw``)."""
     d, seg = polyline_distance(base, waypoints)
     integral = trapezoid(d, t)
     inside = np.flatnonzero(d <= band)
     if len(inside) == 0:
         return PathMetrics(integral, None, None, None)
     k0 = inside[0]
-    steady = None
+    steady = crab = None
     final = np.flatnonzero(seg == len(waypoints) - 2)
     if len(final):
         on_final = d[final]
@@ -98,7 +106,16 @@ def path_metrics(t: np.ndarray, base: np.ndarray, waypoints: np.ndarray,
         start = 0 if len(outside) == 0 else outside[-1] + 1
         if start < len(final):
             steady = float(np.mean(on_final[start:]))
-    return PathMetrics(integral, float(t[k0]), float(np.max(d[k0:])), steady)
+            if quat_xyzw is not None:
+                crab = _crab_angle(quat_xyzw[final[start:]], waypoints[-1] - waypoints[-2])
+    return PathMetrics(integral, float(t[k0]), float(np.max(d[k0:])), steady, crab)
+
+
+def _crab_angle(quat_xyzw: np.ndarray, direction: np.ndarray) -> float:
+    """Mean horizontal angle from ``direction`` to the base x axes, rad."""
+    x_axes = Rotation.from_quat(quat_xyzw).apply([1.0, 0.0, 0.0])
+    angles = np.arctan2(x_axes[:, 1], x_axes[:, 0]) - np.arctan2(direction[1], direction[0])
+    return float(np.mean(np.angle(np.exp(1j * angles))))
 
 
 def actuation_integral(t: np.ndarray, thrust: np.ndarray) -> float:
