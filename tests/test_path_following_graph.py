@@ -275,3 +275,65 @@ def test_configuration_controller_node_one_command_per_stamp(nodes, enabled):
         node.destroy_node()
         rclpy.shutdown(context=ctx)
     assert proc.poll() is None
+
+
+def test_paths_replaced_mid_run_and_an_empty_path_stop_the_robot(nodes, tmp_path):
+    """A running lockstep graph (simulator, WLOS, dynamic controller, allocation as
+    processes): path A, then path B mid-run, followed from its nearest segment;
+    a NaN path is refused meanwhile; then an empty path: the robot stops and holds."""
+    scenario = tmp_path / "open_water.yaml"
+    scenario.write_text(yaml.safe_dump({
+        "name": "open_water", "mode": "path_following", "duration": 600.0,
+        "initial": {"position": [0.0, 0.0, -5.0]},
+        "path": {"waypoints": [[0.0, 0.0, -5.0], [1.0, 0.0, -5.0]]}}))
+    gains = ["-p", "kp:=[2.0, 2.0, 2.0, 1.0, 1.0, 1.0]", "-p", "ki:=[1.5, 1.5, 1.5, 0.6, 0.6, 0.6]"]
+    nodes.start("usm_thrust_allocation", "--ros-args", "-p", "use_sim_time:=true")
+    nodes.start("usm_dynamic_controller", "--ros-args", "-p", "use_sim_time:=true", *gains)
+    wlos = nodes.start("usm_wlos", "--ros-args", "-p", "use_sim_time:=true", "-p", "status_period:=0.0",
+                       "-p", "wait_for_path:=true", log_name="wlos")
+    probe = _Probe()
+    path_a = np.array([[0.0, 0.0, -5.0], [60.0, 0.0, -5.0]])
+    path_b = np.array([[-10.0, 10.0, -5.0], [0.0, 2.0, -5.0], [60.0, 2.0, -5.0]])
+    positions: dict[int, np.ndarray] = {}
+    probe.node.create_subscription(
+        Odometry, contract.ODOM,
+        lambda m: positions.__setitem__(time_from_msg(m.header.stamp),
+                                        np.array(vector3_from_msg(m.pose.pose.position))),
+        contract.STATE_QOS)
+    try:
+        probe.pub_path.publish(path_to_msg(0, path_a))
+        sim = nodes.start("usm_sim_node", "--ros-args", "-p", f"scenario:={scenario}",
+                          "-p", "expected_commands:=[/usm/thrust_cmd]", log_name="sim")
+
+        def now() -> int:
+            return max(positions, default=-1)
+
+        def wlos_status(after: int) -> dict[str, str]:
+            later = [s for s in probe.status if s >= after]
+            return probe.status[max(later)] if later else {}
+
+        assert probe.spin_until(lambda: now() >= 8_000_000_000, 120.0), now()
+        assert wlos_status(0)["active_segment"] == "0"
+        probe.pub_path.publish(path_to_msg(0, np.array([[0.0, 0.0, -5.0], [np.nan, 0.0, -5.0]])))
+        probe.settle(0.5)
+        switched = now()
+        probe.pub_path.publish(path_to_msg(0, path_b))
+        assert probe.spin_until(lambda: wlos_status(switched).get("waypoints") == "3", 60.0)
+        assert wlos_status(switched)["active_segment"] == "1"      # the nearest one, not 0
+        assert probe.spin_until(lambda: now() >= switched + 30_000_000_000, 120.0)
+        y = positions[now()][1]
+        assert abs(y - 2.0) < 0.3, f"not on path B (y = 2): y = {y:.3f}"
+        stopped = now()
+        probe.pub_path.publish(path_to_msg(0, np.zeros((0, 3))))
+        assert probe.spin_until(lambda: wlos_status(stopped).get("holding") == "true", 60.0)
+        held_from = now()
+        assert probe.spin_until(lambda: now() >= held_from + 40_000_000_000, 180.0)
+        last = [positions[s] for s in sorted(positions) if s >= now() - 5_000_000_000]
+        drift = np.linalg.norm(np.diff(last, axis=0), axis=1).sum()
+        assert drift < 0.05, f"still moving when held: {drift:.3f} m in the last 5 s"
+        assert np.linalg.norm(last[-1] - positions[held_from]) < 3.0    # stopped nearby
+        assert sim.poll() is None and wlos.poll() is None
+    finally:
+        probe.close()
+    log = (nodes.log_dir / "wlos.log").read_text()
+    assert "not finite" in log and "empty path: stopping" in log
