@@ -318,3 +318,36 @@ def test_send_path_and_goal_reach_a_subscriber_and_set_the_speed(ros_env, nodes)
 def test_send_goal_without_subscriber_times_out(ros_env):
     result = _script("send_goal.sh", "1", "2", "3", "--timeout", "1", env=ros_env)
     assert result.returncode == 1 and "no subscriber" in result.stdout
+
+
+def test_send_path_stop_sends_an_empty_path_and_needs_waypoints_or_stop(ros_env, nodes):
+    import rclpy
+    import rclpy.executors
+    from nav_msgs.msg import Path as PathMsg
+    from rclpy.context import Context
+
+    from usm_guidance.send_cli import send_path_main
+    from usm_msgs_py import contract
+    assert send_path_main([]) == 2                              # neither waypoints nor --stop
+    assert send_path_main(["--stop", "0,0,0", "1,0,0"]) == 2    # both
+    ctx = Context()
+    rclpy.init(context=ctx)
+    node = rclpy.create_node("stop_probe", context=ctx)
+    executor = rclpy.executors.SingleThreadedExecutor(context=ctx)
+    executor.add_node(node)
+    got = []
+    node.create_subscription(PathMsg, contract.PATH, got.append, contract.LATCHED_QOS)
+    sender = subprocess.Popen([str(REPO / "scripts" / "send_path.sh"), "--stop"], env=ros_env,
+                              stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        deadline = time.monotonic() + 60.0
+        while not got and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.1)
+        output, _ = sender.communicate(timeout=60)
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.shutdown(context=ctx)
+    assert sender.returncode == 0, output
+    assert got and len(got[0].poses) == 0
+    assert "0 waypoints" in output

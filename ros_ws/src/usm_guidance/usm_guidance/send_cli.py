@@ -2,6 +2,7 @@
 
     usm_send_path FILE.yaml                 # {waypoints: [[x, y, z], ...], speed: 0.5}
     usm_send_path 0,0,-2 10,0,-2 10,10,-2   # inline waypoints "x,y,z"
+    usm_send_path --stop                    # an empty path: the robot stops and holds
     usm_send_goal X Y Z
 
 Like ``ros2 topic pub --once``: the message is published transient-local
@@ -100,13 +101,19 @@ def send_path_main(argv: list[str] | None = None) -> int:
     from usm_msgs_py import contract, convert
     p = argparse.ArgumentParser(prog="send_path.sh", description="Publish a waypoint path on "
                                 f"{contract.PATH} (latched).")
-    p.add_argument("waypoints", nargs="+", help="a YAML file, or inline waypoints x,y,z x,y,z ...")
+    p.add_argument("waypoints", nargs="*", help="a YAML file, or inline waypoints x,y,z x,y,z ...")
+    p.add_argument("--stop", action="store_true",
+                   help="send a path with no poses: the guidance stops the robot and holds it there")
     p.add_argument("--speed", type=float, default=None,
                    help="surge speed along the path, m/s (sets wlos_guidance's surge_speed)")
     _add_wait_arguments(p)
     args = p.parse_args(argv)
+    if args.stop == bool(args.waypoints):
+        p.print_usage(sys.stderr)
+        print("send_path: give waypoints or --stop (not both)", file=sys.stderr)
+        return 2
     try:
-        waypoints, speed = parse_waypoints(args.waypoints)
+        waypoints, speed = (np.zeros((0, 3)), None) if args.stop else parse_waypoints(args.waypoints)
     except (ScenarioError, OSError, yaml.YAMLError) as exc:
         print(f"send_path: {exc}", file=sys.stderr)
         return 2
