@@ -17,7 +17,7 @@
 #   scripts/reproduce.sh --currents [--out DIR] [--set NODE.PARAM=V ...]
 #
 # instead runs straight_line_current and waypoint_navigation_current (thesis 6.2:
-# ocean currents) with plain LOS and with integral LOS (integral_gain 0.5, the
+# ocean currents) with plain LOS and with integral LOS (integral_gain 0.25, the
 # dynamic controller leaving sway to the current: kp, ki of v zero) and prints
 # path deviation, thrust, steady-state error and crab angle side by side
 # (DIR/currents/<scenario>/<los|ilos>, table in DIR/currents/table.md).
@@ -41,7 +41,7 @@ while [[ $# -gt 0 ]]; do
 done
 if $currents; then
   "$root/scripts/setup.sh"
-  ilos=(--set wlos_guidance.integral_gain=0.5
+  ilos=(--set wlos_guidance.integral_gain=0.25
         --set "dynamic_controller.kp=[2.0, 0.0, 2.0, 1.0, 1.0, 1.0]"
         --set "dynamic_controller.ki=[1.5, 0.0, 1.5, 0.6, 0.6, 0.6]")
   for name in straight_line_current waypoint_navigation_current; do

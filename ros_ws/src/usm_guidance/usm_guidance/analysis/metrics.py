@@ -12,10 +12,11 @@ over the recorded samples):
 * ``max_path_error_after_convergence`` = max d(t) for t >= convergence_time
   (overshoot at the waypoint corners), m.
 * ``steady_state_path_error``: mean of d(t) over the samples whose nearest
-  point is on the final (straight) segment of the path, from the last time
-  d left the band there (so from when the base stays within the band on
-  that segment) to the end of the run; null when the base never settles
-  within the band on the final segment, m.
+  point is on the final (straight) segment of the path and that have not
+  passed its end (the last waypoint), from the last time d left the band
+  there (so from when the base stays within the band on that segment) to the
+  end of the run; null when the base never settles within the band on the
+  final segment, m.
 * ``steady_state_crab_angle``: over the same samples, the mean horizontal
   angle from the final segment's direction to the base's x axis (positive
   counter-clockwise seen from above), rad: how far the base heads into a
@@ -99,7 +100,9 @@ def path_metrics(t: np.ndarray, base: np.ndarray, waypoints: np.ndarray,
         return PathMetrics(integral, None, None, None)
     k0 = inside[0]
     steady = crab = None
-    final = np.flatnonzero(seg == len(waypoints) - 2)
+    a, b = waypoints[-2], waypoints[-1]
+    before_end = (base - a) @ (b - a) <= (b - a) @ (b - a)
+    final = np.flatnonzero((seg == len(waypoints) - 2) & before_end)
     if len(final):
         on_final = d[final]
         outside = np.flatnonzero(on_final > band)
