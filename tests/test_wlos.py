@@ -230,3 +230,18 @@ def test_bad_paths():
     with pytest.raises(PathError):
         g.set_path(np.array([[0.0, 0.0, 0.0]]))
     assert g.waypoints.shape == (2, 3)                          # old path kept
+
+
+def test_the_hold_is_level_even_after_a_climb():
+    g = WlosGuidance(WlosParams())
+    g.set_path(np.array([[0.0, 0.0, -10.0], [10.0, 0.0, -5.0]]))        # climbing last segment
+    out = g.update(np.array([10.5, 0.0, -4.7]), UPRIGHT)
+    assert out.holding
+    np.testing.assert_allclose(out.los_world, [3.0, 0.0, 0.0])            # level, along +x
+    np.testing.assert_allclose(out.cmd_vel[3:], 0.0, atol=1e-12)          # already level
+    up = WlosGuidance(WlosParams())
+    up.set_path(np.array([[0.0, 0.0, -10.0], [0.0, 0.0, -5.0]]))          # straight up
+    yawed = Rotation.from_euler("z", 0.7)
+    out = up.update(np.array([0.0, 0.0, -4.9]), yawed)
+    assert out.holding
+    np.testing.assert_allclose(out.cmd_vel[3:], 0.0, atol=1e-12)          # keeps its heading

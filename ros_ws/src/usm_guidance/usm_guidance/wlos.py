@@ -45,11 +45,12 @@ The path is complete when ``s >= L`` on the last segment.
 End of the path (``end_behaviour``). ``continue``: the guidance keeps following
 the extension of the last segment (the thesis's runs ended with the
 simulation). ``hold`` (the default): station keeping at the last waypoint
-``b`` with the last segment's heading: the velocity reference is
-``R_b^T K_hold (b - p)``, its norm capped at the surge speed, and the rate
-references turn the base toward ``R_d(n)`` as above (the LOS vector handed to
-the configuration controller is ``Delta n``: a straight body). A path with no
-waypoints holds the base where it is, with its heading.
+``b`` with the last segment's heading (its horizontal direction h; level, as
+an AUV holds station): the velocity reference is ``R_b^T K_hold (b - p)``, its
+norm capped at the surge speed, and the rate references turn the base toward
+``R_d(h)`` as above (the LOS vector handed to the configuration controller is
+``Delta h``: a straight body). A vertical last segment keeps the base's own
+heading. A path with no waypoints holds the base where it is, with its heading.
 
 New paths. A path that replaces one mid-run starts on the segment nearest the
 base (the first of equally near ones); the first path starts on its first
@@ -278,6 +279,11 @@ class WlosGuidance:
               heading: np.ndarray, segment: int, complete: bool) -> WlosOutput:
         """Station keeping at ``point`` heading along ``heading`` (module docstring)."""
         p = self.params
+        level = np.array([heading[0], heading[1], 0.0])
+        if np.linalg.norm(level) < 1e-9:                 # vertical: keep the base's heading
+            x = r_base.apply([1.0, 0.0, 0.0])
+            level = np.array([x[0], x[1], 0.0]) if np.hypot(x[0], x[1]) > 1e-9 else np.eye(3)[0]
+        heading = level
         velocity = p.hold_gain * (point - position)
         speed = float(np.linalg.norm(velocity))
         if speed > p.surge_speed > 0.0:
