@@ -37,6 +37,44 @@ def test_sphere(point, distance, surface):
     assert c.obstacle_index == 0
 
 
+def test_a_query_at_a_sphere_centre_returns():
+    """fcl's GJK spins forever on concentric spheres; spheres are closed forms here.
+    Run in a child process, so that a regression fails this test instead of hanging
+    the suite."""
+    import subprocess
+    import sys
+    code = ("from usm_guidance.obstacle_distance import ObstacleSet\n"
+            "from usm_msgs_py.scenario import Obstacle, Primitive\n"
+            "s = ObstacleSet([Obstacle(parts=(Primitive('sphere', (1.0, 2.0, -3.0), radius=1.0),))])\n"
+            "c = s.closest((1.0, 2.0, -3.0))\n"
+            "k = s.capsule_closest((0.0, 2.0, -3.0), (2.0, 2.0, -3.0), 0.085)\n"
+            "print(c.distance, *c.point_on_obstacle, k.distance)\n")
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert run.returncode == 0, run.stderr
+    d, x, y, z, capsule = map(float, run.stdout.split())
+    assert d == -1.0 and (x, y, z) == (1.0, 2.0, -2.0)         # straight above the centre
+    assert capsule == pytest.approx(-1.085)
+
+
+def test_sphere_closed_form_against_brute_force_for_points_and_capsules():
+    """Random points and capsules, centres and surfaces included: the distance is the
+    minimum over densely sampled points of the segment, minus the radii."""
+    rng = np.random.default_rng(3)
+    obstacles = single(SPHERE)
+    centre, radius = np.array(SPHERE.position), SPHERE.radius
+    cases = [(centre, centre), (centre + [0.5, 0.0, 0.0], centre + [0.5, 0.0, 0.0]),
+             (centre - [1.0, 0.0, 0.0], centre + [1.0, 0.0, 0.0])]
+    cases += [(centre + rng.normal(size=3), centre + rng.normal(size=3)) for _ in range(200)]
+    for a, b in cases:
+        samples = a + np.linspace(0.0, 1.0, 20001)[:, None] * (b - a)
+        nearest = np.min(np.linalg.norm(samples - centre, axis=1))
+        c = obstacles.capsule_closest(a, b, 0.085)
+        assert c.distance == pytest.approx(nearest - radius - 0.085, abs=1e-6)
+        assert np.linalg.norm(c.point_on_obstacle - centre) == pytest.approx(radius)
+        p = obstacles.closest(a)
+        assert p.distance == pytest.approx(np.linalg.norm(a - centre) - radius, abs=1e-12)
+
+
 @pytest.mark.parametrize("point, distance, surface", [
     ((5.0, 0.0, 0.0), 2.5, (2.5, 0.0, 0.0)),              # side
     ((2.0, -3.0, -2.0), 2.5, (2.0, -0.5, -2.0)),          # side, other direction

@@ -33,6 +33,13 @@ How fcl is used, and why (python-fcl 0.7, fcl 0.7):
   nearest points on flat faces, edges and corners to 1e-4 m, and on curved
   surfaces (sphere, cylinder mantle) to about 1e-3 m tangentially, which
   changes the distance only to second order.
+* Spheres are not given to fcl: a query ball centred exactly on a sphere's
+  centre makes ``fcl.distance`` spin forever (GJK on two concentric spheres).
+  A sphere's distance has a closed form anyway: with q the point of the query
+  segment (a point is a segment of length 0) closest to the centre c,
+  sigma = |q - c| - R - r and the surface point c + R (q - c) / |q - c|; at
+  q = c exactly (no direction) the surface point is taken straight above
+  the centre, c + R e_z.
 """
 from __future__ import annotations
 
@@ -95,28 +102,51 @@ def _capsule_object(a: np.ndarray, b: np.ndarray, radius: float) -> fcl.Collisio
                                fcl.Transform(rotation.as_matrix(), centre))
 
 
+def sphere_closest(centre: np.ndarray, radius: float, a: np.ndarray, b: np.ndarray,
+                   query_radius: float) -> tuple[float, np.ndarray]:
+    """Signed distance and surface point of a sphere to the segment a-b swept by
+    ``query_radius`` (closed form; module docstring)."""
+    ab = b - a
+    length2 = float(ab @ ab)
+    t = 0.0 if length2 == 0.0 else min(max(float((centre - a) @ ab) / length2, 0.0), 1.0)
+    offset = a + t * ab - centre
+    norm = float(np.linalg.norm(offset))
+    direction = offset / norm if norm > 0.0 else np.array([0.0, 0.0, 1.0])
+    return norm - radius - query_radius, centre + radius * direction
+
+
 class ObstacleSet:
-    """The obstacles of a scenario as fcl objects, for distance queries in ``world``."""
+    """The obstacles of a scenario, for distance queries in ``world``: spheres in
+    closed form, the other primitives as fcl objects."""
 
     def __init__(self, obstacles: Sequence[Obstacle]):
         self.obstacles: tuple[Obstacle, ...] = tuple(obstacles)
-        self._objects: list[tuple[int, fcl.CollisionObject]] = [
-            (i, primitive_object(part))
+        self._parts: list[tuple[int, Primitive, fcl.CollisionObject | None]] = [
+            (i, part, None if part.type == "sphere" else primitive_object(part))
             for i, obstacle in enumerate(self.obstacles) for part in obstacle.parts]
 
     def __len__(self) -> int:
         return len(self.obstacles)
 
-    def _per_part(self, query: fcl.CollisionObject, inflation: float) -> list[ClosestPoint]:
+    def _per_part(self, query: fcl.CollisionObject, inflation: float,
+                  segment: tuple[np.ndarray, np.ndarray, float]) -> list[ClosestPoint]:
+        """Per primitive: fcl against ``query`` (plus ``inflation``), or for a sphere the
+        closed form against ``segment`` = (a, b, radius), the same shape."""
         out = []
-        for index, obj in self._objects:
+        for index, part, obj in self._parts:
+            if obj is None:
+                d, point = sphere_closest(np.asarray(part.position, float), part.radius, *segment)
+                out.append(ClosestPoint(float(d), point, index))
+                continue
             result = fcl.DistanceResult()
             d = fcl.distance(obj, query, fcl.DistanceRequest(**_REQUEST), result) + inflation
             out.append(ClosestPoint(float(d), np.array(result.nearest_points[0], float), index))
         return out
 
-    def _closest_to(self, query: fcl.CollisionObject, inflation: float) -> ClosestPoint:
-        return min(self._per_part(query, inflation), key=lambda c: c.distance, default=NO_OBSTACLE)
+    def _closest_to(self, query: fcl.CollisionObject, inflation: float,
+                    segment: tuple[np.ndarray, np.ndarray, float]) -> ClosestPoint:
+        return min(self._per_part(query, inflation, segment), key=lambda c: c.distance,
+                   default=NO_OBSTACLE)
 
     def closest(self, point: Sequence[float]) -> ClosestPoint:
         """Closest obstacle surface point to ``point`` (world) and the signed distance.
@@ -128,7 +158,7 @@ class ObstacleSet:
         """
         p = np.asarray(point, float)
         probe = fcl.CollisionObject(fcl.Sphere(PROBE_RADIUS), fcl.Transform(p))
-        return self._closest_to(probe, PROBE_RADIUS)
+        return self._closest_to(probe, PROBE_RADIUS, (p, p, 0.0))
 
     def closest_parts(self, point: Sequence[float]) -> list[ClosestPoint]:
         """Closest surface point of every primitive (parts of compounds one by one), in order.
@@ -137,13 +167,13 @@ class ObstacleSet:
         """
         p = np.asarray(point, float)
         return self._per_part(fcl.CollisionObject(fcl.Sphere(PROBE_RADIUS), fcl.Transform(p)),
-                              PROBE_RADIUS)
+                              PROBE_RADIUS, (p, p, 0.0))
 
     def capsule_closest(self, a: Sequence[float], b: Sequence[float],
                         radius: float) -> ClosestPoint:
         """Closest obstacle point to the capsule of segment a-b swept by ``radius`` (world)."""
-        return self._closest_to(
-            _capsule_object(np.asarray(a, float), np.asarray(b, float), radius), 0.0)
+        a, b = np.asarray(a, float), np.asarray(b, float)
+        return self._closest_to(_capsule_object(a, b, radius), 0.0, (a, b, float(radius)))
 
     def capsule_distance(self, a: Sequence[float], b: Sequence[float], radius: float) -> float:
         """Signed distance (m) from the capsule a-b of ``radius`` to the nearest obstacle.
