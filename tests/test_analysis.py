@@ -296,3 +296,19 @@ def test_crab_angle_is_the_mean_heading_off_the_final_segment():
     assert pm.steady_state_path_error == pytest.approx(0.02)
     assert pm.steady_state_crab_angle == pytest.approx(-0.3)
     assert path_metrics(t, base, np.array([[0.0, 0.0, 0.0], [20.0, 0.0, 0.0]])).steady_state_crab_angle is None
+
+
+def test_metrics_json_is_strict_json_with_reasons_for_nulls():
+    import json
+
+    from usm_guidance.analysis.cli import strict_metrics
+    clean = strict_metrics({"final_distance_to_goal": float("nan"), "sim_time": 4.0,
+                            "min_cap_distance": {"cap_head": float("inf"), "cap_tail": 0.3},
+                            "topics": ["/clock"]})
+    text = json.dumps(clean, allow_nan=False)                 # raises on NaN / Infinity
+    back = json.loads(text)
+    assert back["final_distance_to_goal"] is None and back["sim_time"] == 4.0
+    assert back["min_cap_distance"] == {"cap_head": None, "cap_tail": 0.3}
+    assert back["null_reasons"] == {"final_distance_to_goal": "not finite: nan",
+                                    "min_cap_distance/cap_head": "not finite: inf"}
+    assert "null_reasons" not in strict_metrics({"sim_time": 1.0})

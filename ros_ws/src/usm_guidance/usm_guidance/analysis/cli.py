@@ -2,8 +2,9 @@
 
 ``usm_analyze`` reads a rosbag2 bag (no ROS graph needed), writes
 ``DIR/metrics.json`` (see :mod:`.metrics` for what each key means; null when
-the bag's topics do not allow it) and the PNG plots of :mod:`.plots` into
-``DIR/plots``.
+the bag's topics do not allow it, or when it came out NaN or infinite, which
+``null_reasons`` then names: the file is strict JSON) and the PNG plots of
+:mod:`.plots` into ``DIR/plots``.
 
 ``usm_compare`` prints a Table 5.2-style comparison of two runs: metric, A, B
 and B/A in percent. A run is a run folder (with ``metrics.json``), a
@@ -24,6 +25,28 @@ from .plots import make_plots
 from .reader import read_run
 
 
+def strict_metrics(metrics: dict[str, Any]) -> dict[str, Any]:
+    """``metrics`` with every NaN or infinite number (also inside per-CAP mappings and
+    lists) replaced by null, and ``null_reasons`` naming each such key and its value:
+    metrics.json must be JSON, which has no NaN or Infinity."""
+    reasons: dict[str, str] = {}
+
+    def clean(key: str, value: Any) -> Any:
+        if isinstance(value, float) and not math.isfinite(value):
+            reasons[key] = f"not finite: {value}"
+            return None
+        if isinstance(value, dict):
+            return {k: clean(f"{key}/{k}", v) for k, v in value.items()}
+        if isinstance(value, (list, tuple)):
+            return [clean(f"{key}[{i}]", v) for i, v in enumerate(value)]
+        return value
+
+    out = {key: clean(key, value) for key, value in metrics.items()}
+    if reasons:
+        out["null_reasons"] = reasons
+    return out
+
+
 def analyze(bag: str | Path, out: str | Path, band: float = CONVERGENCE_BAND,
             goal_tolerance: float = GOAL_TOLERANCE, until: float | None = None) -> dict[str, Any]:
     """Analyse ``bag`` into ``out`` (metrics.json, plots/); returns the metrics.
@@ -39,7 +62,9 @@ def analyze(bag: str | Path, out: str | Path, band: float = CONVERGENCE_BAND,
     metrics["analysed_until"] = until
     metrics["bag"] = str(Path(bag).resolve())
     metrics["topics"] = sorted(run.topics)
-    (out / "metrics.json").write_text(json.dumps(metrics, indent=2, sort_keys=False) + "\n")
+    metrics = strict_metrics(metrics)
+    (out / "metrics.json").write_text(json.dumps(metrics, indent=2, sort_keys=False,
+                                                 allow_nan=False) + "\n")
     make_plots(run, ev, out / "plots")
     return metrics
 
