@@ -14,24 +14,15 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from usm_msgs_py.scenario import scenario_from_dict
 from usm_sim.description import DescriptionError, load_description
 from usm_sim.hydrodynamics import HydroParams, effective_masses
 from usm_sim.simulation import SimConfig, Simulation
 from usm_sim.strip_theory import (StripDrag, surge_coefficient, sway_coefficient,
                                   yaw_damping_coefficient)
 
-SURGE = np.array([1.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0])      # the two tail pods
-SWAY = np.array([0.0, 0.0, 1.0, 0.0, 0.0, 1.0, 0.0])       # rear and front sway tunnels
+from test_sim_core import SURGE, SWAY, scenario   # the straight robot at 5 m depth
+
 YAW = np.array([0.0, 0.0, -1.0, 0.0, 0.0, 1.0, 0.0])       # the sway tunnels against each other
-
-
-def scenario(**fields):
-    data = {"name": "strip_test", "mode": "path_following", "duration": 60.0,
-            "path": {"waypoints": [[0.0, 0.0, -5.0], [10.0, 0.0, -5.0]]},
-            "initial": {"position": [0.0, 0.0, -5.0]}}
-    data.update(fields)
-    return scenario_from_dict(data)
 
 
 def closed_form(kind: str) -> float:
