@@ -78,6 +78,7 @@ from usm_msgs_py.lockstep import StampMatcher
 from usm_msgs_py.recorder_node import DEFAULT_TOPICS, recording_qos
 from usm_msgs_py.ros_domain import claim_domain, isolated_environment
 from usm_msgs_py.scenario import Scenario, ScenarioError
+from usm_msgs_py.stop_watchdog import arm_stop_watchdog, disarm_stop_watchdog
 
 SIM = "usm_sim"
 RECORDER = "usm_recorder"
@@ -123,6 +124,10 @@ PROGRESS_PERIOD = 5.0        # s wall between progress lines
 SETTLE_PERIOD = 1.5          # s wall between two looks at the bag: longer than a recorder flush
 SETTLE_TIMEOUT = 15.0        # s wall at most for the recorder to catch up once the simulator froze
 STOP_TIMEOUT = 10.0          # s wall a node gets to exit after SIGINT before SIGKILL
+# s from a stop signal to SIGKILL of a runner stuck in C code, e.g. in the analysis
+# (usm_msgs_py.stop_watchdog); one that is not stops its nodes in two parallel stages,
+# in about 1.3 s on the 2-core reference machine.
+RUNNER_STOP_GRACE = 1.9
 _PR_SET_PDEATHSIG = 1
 
 
@@ -266,25 +271,29 @@ class Processes:
     def exited(self) -> Child | None:
         return next((c for c in self.children if c.proc.poll() is not None), None)
 
-    def stop(self, child: Child, timeout: float = STOP_TIMEOUT) -> None:
-        proc = child.proc
-        if proc.poll() is None:
-            _signal_group(proc.pid, signal.SIGINT)
+    def stop_together(self, children: list[Child], timeout: float = STOP_TIMEOUT) -> None:
+        """SIGINT to every one of ``children`` at once, then wait; SIGKILL after ``timeout`` s
+        (a node's own stop watchdog normally ends it within ``NODE_STOP_GRACE``)."""
+        for child in children:
+            if child.proc.poll() is None:
+                _signal_group(child.proc.pid, signal.SIGINT)
+        deadline = time.monotonic() + timeout
+        for child in children:
             try:
-                proc.wait(timeout)
+                child.proc.wait(max(0.0, deadline - time.monotonic()))
             except subprocess.TimeoutExpired:
                 print(f"run_scenario: {child.name} did not stop within {timeout:.0f} s "
                       f"of SIGINT; killing it", file=sys.stderr)
-                _signal_group(proc.pid, signal.SIGKILL)
-                proc.wait()
-        # whatever the node left in its group (it should be nothing)
-        _signal_group(proc.pid, signal.SIGKILL)
+                _signal_group(child.proc.pid, signal.SIGKILL)
+                child.proc.wait()
+            # whatever the node left in its group (it should be nothing)
+            _signal_group(child.proc.pid, signal.SIGKILL)
 
     def stop_all(self) -> None:
-        """Simulator first (time stops), then controllers, the recorder last."""
-        order = sorted(self.children, key=lambda c: (c.name != SIM, c.name == RECORDER))
-        for child in order:
-            self.stop(child)
+        """The simulator and the controllers together, then the recorder, so that it
+        records whatever they sent last."""
+        self.stop_together([c for c in self.children if c.name != RECORDER])
+        self.stop_together([c for c in self.children if c.name == RECORDER])
 
 
 def _signal_group(pgid: int, sig: int) -> None:
@@ -484,9 +493,13 @@ def run(args: argparse.Namespace) -> int:
           f"-> {out}  [ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']}]", flush=True)
 
     def interrupt(signum: int, _frame: Any) -> None:
+        # This handler runs, so the runner is not stuck: its clean-up below is bounded by
+        # the nodes' own stop watchdogs and needs no watchdog of its own.
+        disarm_stop_watchdog()
         raise _Interrupted(signum)
 
     previous = {s: signal.signal(s, interrupt) for s in (signal.SIGINT, signal.SIGTERM)}
+    arm_stop_watchdog(RUNNER_STOP_GRACE, "run_scenario")
     procs = Processes(env, out)
     watcher = None
     wall_start = time.monotonic()

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import signal
 import sys
+from pathlib import Path
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -30,6 +31,8 @@ from rclpy.experimental import EventsExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+
+from .stop_watchdog import arm_stop_watchdog
 
 RCLError = _rclpy.RCLError
 
@@ -66,6 +69,10 @@ def declare(node: Node, name: str, default: Any, description: str,
 # the shutdown guard condition wakes the executor at once.
 _SPIN_CHECK_PERIOD = 0.25
 _STOP_SIGNALS = {signal.SIGINT, signal.SIGTERM}
+# s from a stop signal to SIGKILL when a node does not stop (a callback stuck in C
+# code): well above a normal stop (< 0.5 s with the bag closed), within the 2 s a
+# user waits for Ctrl-C (README, "Stopping").
+NODE_STOP_GRACE = 1.5
 
 
 def _note_stop_signal(signum: int, frame: object) -> None:
@@ -87,7 +94,8 @@ def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None) -> 
     ``node.on_shutdown()`` always runs on a whole node. Threads started
     meanwhile (DDS, a node's own workers) inherit the block, so the signals
     always reach the main thread. ``on_shutdown`` runs after the context is
-    down: close files there, do not publish.
+    down: close files there, do not publish. A node that has not stopped
+    :data:`NODE_STOP_GRACE` s after the signal is killed by its stop watchdog.
     """
     return run_nodes([factory], args)
 
@@ -97,6 +105,7 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str] | Non
     composition): built in the given order, shut down in reverse order."""
     for signum in _STOP_SIGNALS:
         signal.signal(signum, _note_stop_signal)
+    arm_stop_watchdog(NODE_STOP_GRACE, Path(sys.argv[0]).name)
     unblocked = signal.pthread_sigmask(signal.SIG_BLOCK, _STOP_SIGNALS)
     rclpy.init(args=list(args) if args is not None else sys.argv)
     nodes: list[Node] = []

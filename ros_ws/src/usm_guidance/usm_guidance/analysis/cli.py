@@ -19,10 +19,15 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from usm_msgs_py.stop_watchdog import arm_stop_watchdog
+
 from .evaluate import METRIC_KEYS, evaluate
 from .metrics import CONVERGENCE_BAND, GOAL_TOLERANCE
 from .plots import make_plots
 from .reader import read_run
+
+# s from Ctrl-C to SIGKILL when the analysis is stuck in C code (usm_msgs_py.stop_watchdog)
+CLI_STOP_GRACE = 1.5
 
 
 def strict_metrics(metrics: dict[str, Any]) -> dict[str, Any]:
@@ -80,6 +85,7 @@ def analyze_main(argv: list[str] | None = None) -> int:
     p.add_argument("--until", type=float, default=None,
                    help="ignore samples after this simulated time, s (default: the whole bag)")
     args = p.parse_args(argv)
+    arm_stop_watchdog(CLI_STOP_GRACE, "analyze.sh")
     if not Path(args.bag).exists():
         print(f"analyze: {args.bag}: no such bag", file=sys.stderr)
         return 2
@@ -142,6 +148,7 @@ def compare_main(argv: list[str] | None = None) -> int:
     p.add_argument("run_a", help="run folder, metrics.json or bag")
     p.add_argument("run_b", help="run folder, metrics.json or bag")
     args = p.parse_args(argv)
+    arm_stop_watchdog(CLI_STOP_GRACE, "compare.sh")
     for r in (args.run_a, args.run_b):
         if not Path(r).exists():
             print(f"compare: {r}: no such run", file=sys.stderr)
