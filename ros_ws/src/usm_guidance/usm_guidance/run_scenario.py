@@ -61,6 +61,7 @@ import argparse
 import ctypes
 import importlib.util
 import json
+import math
 import os
 import signal
 import subprocess
@@ -77,7 +78,7 @@ from usm_msgs_py.contract import PUBLISHED_BY, STATUS
 from usm_msgs_py.lockstep import StampMatcher
 from usm_msgs_py.recorder_node import DEFAULT_TOPICS, recording_qos
 from usm_msgs_py.ros_domain import claim_domain, isolated_environment
-from usm_msgs_py.scenario import Scenario, ScenarioError
+from usm_msgs_py.scenario import Scenario, ScenarioError, parse_yaml, validate_params
 from usm_msgs_py.stop_watchdog import arm_stop_watchdog, disarm_stop_watchdog
 
 SIM = "usm_sim"
@@ -141,7 +142,8 @@ class RunError(Exception):
 
 # -- parameters -------------------------------------------------------------------
 def parse_overrides(items: list[str]) -> dict[str, dict[str, Any]]:
-    """``["node.param=value", ...]`` -> {node: {param: value}}, values as YAML scalars."""
+    """``["node.param=value", ...]`` -> {node: {param: value}}: values are YAML scalars
+    or lists, checked by the rules of a scenario's ``params:``."""
     out: dict[str, dict[str, Any]] = {}
     for item in items:
         key, sep, raw = item.partition("=")
@@ -150,10 +152,15 @@ def parse_overrides(items: list[str]) -> dict[str, dict[str, Any]]:
             raise RunError(f"--set {item!r}: expected NODE.PARAM=VALUE", 2)
         if node not in NODES:
             raise RunError(f"--set {item!r}: unknown node {node!r} (nodes: {', '.join(NODES)})", 2)
+        if not raw.strip():
+            raise RunError(f"--set {item!r}: empty value (quote a string: {key}='\"\"')", 2)
         try:
-            value = yaml.safe_load(raw) if raw.strip() else ""
+            value = parse_yaml(raw)
+            validate_params({node: {param: value}}, "--set")
         except yaml.YAMLError as exc:
-            raise RunError(f"--set {item!r}: value is not a YAML scalar: {exc}", 2) from None
+            raise RunError(f"--set {item!r}: not a YAML value: {exc}", 2) from None
+        except ScenarioError as exc:      # "--set.NODE.PARAM: why": keep the why
+            raise RunError(f"--set {item!r}: {str(exc).split(': ', 1)[1]}", 2) from None
         out.setdefault(node, {})[param] = value
     return out
 
@@ -723,6 +730,17 @@ def _watch(scenario: Scenario, watcher: Watcher, procs: Processes,
                   f"{t / wall:5.2f} overall", flush=True)
 
 
+def _seconds(text: str) -> float:
+    """argparse type: a finite time > 0 s."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a time in s, got {text!r}") from None
+    if not (math.isfinite(value) and value > 0.0):
+        raise argparse.ArgumentTypeError(f"must be a finite time > 0 s, got {text!r}")
+    return value
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="run_scenario.sh", description=__doc__.split("\n\n")[0],
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -736,9 +754,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="every node in one process on one executor (usm_composed) instead of "
                         "one process per node")
     p.add_argument("--no-analysis", action="store_true", help="record only; skip the analysis")
-    p.add_argument("--startup-timeout", type=float, default=60.0,
+    p.add_argument("--startup-timeout", type=_seconds, default=60.0,
                    help="s wall for the graph to come up (default 60)")
-    p.add_argument("--stall-timeout", type=float, default=60.0,
+    p.add_argument("--stall-timeout", type=_seconds, default=60.0,
                    help="s wall without simulated-time progress before giving up (default 60)")
     return p
 

@@ -17,14 +17,18 @@ A scenario is one YAML file (see the README for the full schema)::
 Every error names the offending field, e.g.
 ``obstacles[2].radius: must be > 0, got -1.0``; errors from
 :func:`load_scenario` are prefixed with the file's path. Checked here: types,
-ranges, finiteness, unknown and duplicate keys, mode-dependent fields,
-degenerate paths, node names and ROS parameter types in ``params``. The
+finiteness, the physical bounds of :mod:`.limits` (``goal[0]: outside +-1e+04 m,
+got 1e+300``), unknown and duplicate keys, mode-dependent fields, degenerate
+paths, node names and ROS parameter types in ``params``. Numbers follow YAML
+1.2, so ``1e308`` is a number, not the string YAML 1.1 makes of it. The
 ``robot`` overrides and ``initial.joints`` need the robot description and are
-checked by ``usm_sim.description.description_for_scenario``.
+checked by ``usm_sim.description.description_for_scenario`` (which
+``usm_sim.scenarios.open_scenario`` calls, before any node starts).
 """
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -32,6 +36,8 @@ from typing import Any
 import yaml
 
 from .contract import NODE_NAMES
+from .limits import (MAX_ANGLE, MAX_COORDINATE, MAX_DURATION, MAX_OBSTACLE_SIZE,
+                     MAX_SPEED, out_of_bound)
 
 MODES = ("path_following", "collision_avoidance")
 PRIMITIVES = ("cylinder", "box", "sphere")
@@ -120,15 +126,31 @@ def _construct_unique_mapping(loader: _UniqueKeyLoader, node: yaml.MappingNode, 
 
 _UniqueKeyLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG,
                                  _construct_unique_mapping)
+# YAML 1.2 floats: PyYAML (YAML 1.1) needs a dot, and reads 1e308 as a string.
+_UniqueKeyLoader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(?:[0-9][0-9_]*)(?:\.[0-9_]*)?[eE][-+]?[0-9]+$"),
+    list("-+0123456789"))
+
+
+def parse_yaml(text: str) -> Any:
+    """YAML as scenarios read it: safe, no repeated keys, YAML 1.2 numbers.
+    Raises yaml.YAMLError or ScenarioError (a repeated or unhashable key)."""
+    return yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 (a safe loader)
 
 
 def load_scenario(path: str | Path) -> Scenario:
     """Read and validate a scenario file; ScenarioError names the file and field."""
     path = Path(path)
     try:
-        data = yaml.load(path.read_text(), Loader=_UniqueKeyLoader)  # noqa: S506 (safe loader)
+        data = parse_yaml(path.read_text())
+    except IsADirectoryError:
+        raise ScenarioError(f"{path}: is a folder, not a scenario file") from None
     except OSError as exc:
         raise ScenarioError(f"{path}: cannot read: {exc.strerror}") from exc
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(f"{path}: not a text (UTF-8) file: byte {exc.start} is "
+                            f"{exc.object[exc.start:exc.start + 1]!r}") from None
     except yaml.YAMLError as exc:
         raise ScenarioError(f"{path}: not valid YAML: {exc}") from exc
     except ScenarioError as exc:
@@ -153,13 +175,13 @@ def scenario_from_dict(data: Any, source: str = "") -> Scenario:
     mode = d["mode"]
     if mode not in MODES:
         raise ScenarioError(f"mode: must be one of {list(MODES)}, got {mode!r}")
-    duration = _positive(d["duration"], "duration")
+    duration = _positive(d["duration"], "duration", MAX_DURATION, "s")
     robot = d.get("robot") or {}
     if not isinstance(robot, dict):
         raise ScenarioError(f"robot: must be a mapping, got {type(robot).__name__}")
 
     path = _path(d["path"], "path") if d.get("path") is not None else None
-    goal = _vec3(d["goal"], "goal") if d.get("goal") is not None else None
+    goal = _vec3(d["goal"], "goal", MAX_COORDINATE, "m") if d.get("goal") is not None else None
     if mode == "path_following" and path is None:
         raise ScenarioError("path: required when mode is path_following")
     if mode == "collision_avoidance" and goal is None:
@@ -179,15 +201,15 @@ def scenario_from_dict(data: Any, source: str = "") -> Scenario:
         raise ScenarioError("stop.path_complete: needs a path")
     if tol is not None and goal is None:
         raise ScenarioError("stop.goal_tolerance: needs a goal")
-    stop = StopSpec(goal_tolerance=None if tol is None else _positive(tol, "stop.goal_tolerance"),
+    stop = StopSpec(goal_tolerance=None if tol is None else _positive(tol, "stop.goal_tolerance",
+                                                                      MAX_COORDINATE, "m"),
                     path_complete=complete)
 
     return Scenario(
         name=name, mode=mode, duration=duration, robot=robot,
         initial=_initial(d.get("initial") or {}, "initial"), path=path, goal=goal,
-        obstacles=obstacles,
-        current=_vec3(d["current"], "current") if d.get("current") is not None else (0.0, 0.0, 0.0),
-        params=_params(d.get("params") or {}, "params"), stop=stop, source=source,
+        obstacles=obstacles, current=_current(d.get("current")),
+        params=validate_params(d.get("params") or {}, "params"), stop=stop, source=source,
         description=description)
 
 
@@ -210,7 +232,8 @@ def _join(where: str, key: str) -> str:
     return key if where == "scenario" else f"{where}.{key}"
 
 
-def _number(value: Any, where: str) -> float:
+def _number(value: Any, where: str, bound: float | None = None, unit: str = "") -> float:
+    """A finite number, within +-``bound`` when one is given."""
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ScenarioError(f"{where}: must be a number, got {value!r}")
     try:
@@ -219,20 +242,34 @@ def _number(value: Any, where: str) -> float:
         x = math.inf
     if not math.isfinite(x):
         raise ScenarioError(f"{where}: must be finite, got {value!r}")
+    problem = None if bound is None else out_of_bound(x, bound, unit)
+    if problem is not None:
+        raise ScenarioError(f"{where}: {problem}")
     return x
 
 
-def _positive(value: Any, where: str) -> float:
-    x = _number(value, where)
+def _positive(value: Any, where: str, bound: float | None = None, unit: str = "") -> float:
+    x = _number(value, where, bound, unit)
     if x <= 0.0:
         raise ScenarioError(f"{where}: must be > 0, got {x}")
     return x
 
 
-def _vec3(value: Any, where: str) -> Vec3:
+def _vec3(value: Any, where: str, bound: float | None = None, unit: str = "") -> Vec3:
     if not isinstance(value, (list, tuple)) or len(value) != 3:
         raise ScenarioError(f"{where}: must be a list of 3 numbers, got {value!r}")
-    return tuple(_number(v, f"{where}[{i}]") for i, v in enumerate(value))  # type: ignore[return-value]
+    return tuple(_number(v, f"{where}[{i}]", bound, unit)  # type: ignore[return-value]
+                 for i, v in enumerate(value))
+
+
+def _current(value: Any) -> Vec3:
+    if value is None:
+        return (0.0, 0.0, 0.0)
+    current = _vec3(value, "current", MAX_SPEED, "m/s")
+    problem = out_of_bound(math.hypot(*current), MAX_SPEED, "m/s")
+    if problem is not None:
+        raise ScenarioError(f"current: speed {problem}")
+    return current
 
 
 def _initial(value: Any, where: str) -> InitialState:
@@ -241,10 +278,12 @@ def _initial(value: Any, where: str) -> InitialState:
     if joints is not None:
         if not isinstance(joints, list):
             raise ScenarioError(f"{where}.joints: must be a list of angles, got {joints!r}")
-        joints = tuple(_number(v, f"{where}.joints[{i}]") for i, v in enumerate(joints))
-    return InitialState(position=_vec3(d.get("position", [0.0, 0.0, 0.0]), f"{where}.position"),
-                        rpy=_vec3(d.get("rpy", [0.0, 0.0, 0.0]), f"{where}.rpy"),
-                        joints=joints)
+        joints = tuple(_number(v, f"{where}.joints[{i}]", MAX_ANGLE, "rad")
+                       for i, v in enumerate(joints))
+    return InitialState(
+        position=_vec3(d.get("position", [0.0, 0.0, 0.0]), f"{where}.position", MAX_COORDINATE, "m"),
+        rpy=_vec3(d.get("rpy", [0.0, 0.0, 0.0]), f"{where}.rpy", MAX_ANGLE, "rad"),
+        joints=joints)
 
 
 def _path(value: Any, where: str) -> PathSpec:
@@ -252,18 +291,21 @@ def _path(value: Any, where: str) -> PathSpec:
     raw = d["waypoints"]
     if not isinstance(raw, list):
         raise ScenarioError(f"{where}.waypoints: must be a list of [x, y, z], got {raw!r}")
-    waypoints = tuple(_vec3(w, f"{where}.waypoints[{i}]") for i, w in enumerate(raw))
+    waypoints = tuple(_vec3(w, f"{where}.waypoints[{i}]", MAX_COORDINATE, "m")
+                      for i, w in enumerate(raw))
     if len(waypoints) < 2:
         raise ScenarioError(f"{where}.waypoints: need at least 2 waypoints, got {len(waypoints)}")
     for i in range(1, len(waypoints)):
         if math.dist(waypoints[i], waypoints[i - 1]) < 1e-6:
             raise ScenarioError(f"{where}.waypoints[{i}]: repeats the previous waypoint")
-    return PathSpec(waypoints=waypoints, speed=_positive(d.get("speed", 0.5), f"{where}.speed"))
+    return PathSpec(waypoints=waypoints,
+                    speed=_positive(d.get("speed", 0.5), f"{where}.speed", MAX_SPEED, "m/s"))
 
 
-def _params(value: Any, where: str) -> dict[str, dict[str, Any]]:
+def validate_params(value: Any, where: str) -> dict[str, dict[str, Any]]:
     """{node name: {parameter: value}}; values must be ROS parameter values
-    (bool, int, float, string, or a non-empty list of one of those)."""
+    (bool, int, float, string, or a non-empty list of one of those). Also the
+    check of the runner's ``--set`` overrides."""
     if not isinstance(value, dict):
         raise ScenarioError(f"{where}: must be a mapping of node name to parameters, got {value!r}")
     for node, params in value.items():
@@ -302,15 +344,17 @@ def _primitive(value: Any, where: str) -> Primitive:
     d = _mapping(value, where, required=required | {"type", "position"}, optional=optional)
     size = None
     if "size" in d:
-        size = _vec3(d["size"], f"{where}.size")
+        size = _vec3(d["size"], f"{where}.size", MAX_OBSTACLE_SIZE, "m")
         for i, s in enumerate(size):
             if s <= 0.0:
                 raise ScenarioError(f"{where}.size[{i}]: must be > 0, got {s}")
     return Primitive(
-        type=kind, position=_vec3(d["position"], f"{where}.position"),
-        rpy=_vec3(d.get("rpy", [0.0, 0.0, 0.0]), f"{where}.rpy"),
-        radius=_positive(d["radius"], f"{where}.radius") if "radius" in d else None,
-        length=_positive(d["length"], f"{where}.length") if "length" in d else None,
+        type=kind, position=_vec3(d["position"], f"{where}.position", MAX_COORDINATE, "m"),
+        rpy=_vec3(d.get("rpy", [0.0, 0.0, 0.0]), f"{where}.rpy", MAX_ANGLE, "rad"),
+        radius=(_positive(d["radius"], f"{where}.radius", MAX_OBSTACLE_SIZE, "m")
+                if "radius" in d else None),
+        length=(_positive(d["length"], f"{where}.length", MAX_OBSTACLE_SIZE, "m")
+                if "length" in d else None),
         size=size)
 
 

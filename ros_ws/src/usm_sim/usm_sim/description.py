@@ -33,11 +33,17 @@ from typing import Any
 import numpy as np
 import yaml
 from scipy.spatial.transform import Rotation
-from usm_msgs_py.scenario import Scenario
+from usm_msgs_py.limits import MAX_ANGLE, out_of_bound
+from usm_msgs_py.scenario import Scenario, ScenarioError, parse_yaml
 
 from .strip_theory import StripCoefficients
 
 DRAG_MODELS = ("strip", "ellipsoid")
+# What is physical for a swimming manipulator (the USM is 1.5 m long, 0.18 m across):
+MAX_LENGTH = 5.0         # m, a link, the radius, a thruster's or CAP's offset on its link
+MAX_DENSITY = 2000.0     # kg/m^3, the fluid (sea water 1025, dense brine about 1200)
+MAX_JOINT_RATE = 10.0    # rad/s, a joint's velocity limit
+MAX_EFFORT = 1.0e4       # N or N m, a joint's effort limit, a thruster's maximum thrust
 
 
 class DescriptionError(ValueError):
@@ -186,8 +192,8 @@ def load_description(path: str | Path | None = None,
     """
     source = Path(path) if path is not None else default_description_path()
     try:
-        raw = yaml.safe_load(source.read_text())
-    except (OSError, yaml.YAMLError) as exc:
+        raw = parse_yaml(source.read_text())
+    except (OSError, UnicodeDecodeError, yaml.YAMLError, ScenarioError) as exc:
         raise DescriptionError(f"{source}: cannot read robot description: {exc}") from exc
     if not isinstance(raw, dict):
         raise DescriptionError(f"{source}: must be a mapping, got {type(raw).__name__}")
@@ -237,12 +243,13 @@ def description_from_dict(data: dict[str, Any], where: str = "robot") -> RobotDe
     for key in known:
         if key not in data:
             raise DescriptionError(f"{where}.{key}: missing")
-    radius = _positive(data["radius"], f"{where}.radius")
-    density = _positive(data["fluid_density"], f"{where}.fluid_density")
+    radius = _positive(data["radius"], f"{where}.radius", MAX_LENGTH, "m")
+    density = _positive(data["fluid_density"], f"{where}.fluid_density", MAX_DENSITY, "kg/m^3")
     lengths = data["link_lengths"]
     if not isinstance(lengths, list) or len(lengths) < 2:
         raise DescriptionError(f"{where}.link_lengths: must be a list of at least 2 lengths")
-    lengths = tuple(_positive(v, f"{where}.link_lengths[{i}]") for i, v in enumerate(lengths))
+    lengths = tuple(_positive(v, f"{where}.link_lengths[{i}]", MAX_LENGTH, "m")
+                    for i, v in enumerate(lengths))
     n_links = len(lengths)
     base = data["base_link"]
     if not isinstance(base, int) or isinstance(base, bool) or not 0 <= base < n_links:
@@ -277,7 +284,8 @@ def description_from_dict(data: dict[str, Any], where: str = "robot") -> RobotDe
                             thrusters=thrusters, caps=caps, drag_model=drag, strip=strip)
 
 
-def _number(value: Any, where: str) -> float:
+def _number(value: Any, where: str, bound: float, unit: str) -> float:
+    """A finite number within +-``bound`` (``MAX_LENGTH`` and the others above)."""
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise DescriptionError(f"{where}: must be a number, got {value!r}")
     try:
@@ -286,11 +294,14 @@ def _number(value: Any, where: str) -> float:
         x = math.inf
     if not math.isfinite(x):
         raise DescriptionError(f"{where}: must be finite, got {value!r}")
+    problem = out_of_bound(x, bound, unit)
+    if problem is not None:
+        raise DescriptionError(f"{where}: {problem}")
     return x
 
 
-def _positive(value: Any, where: str) -> float:
-    x = _number(value, where)
+def _positive(value: Any, where: str, bound: float, unit: str) -> float:
+    x = _number(value, where, bound, unit)
     if x <= 0.0:
         raise DescriptionError(f"{where}: must be > 0, got {x}")
     return x
@@ -302,10 +313,11 @@ def _list(value: Any, where: str) -> list:
     return value
 
 
-def _vec3(value: Any, where: str) -> tuple[float, float, float]:
+def _vec3(value: Any, where: str, bound: float, unit: str) -> tuple[float, float, float]:
     if not isinstance(value, (list, tuple)) or len(value) != 3:
         raise DescriptionError(f"{where}: must be a list of 3 numbers, got {value!r}")
-    return tuple(_number(v, f"{where}[{i}]") for i, v in enumerate(value))  # type: ignore[return-value]
+    return tuple(_number(v, f"{where}[{i}]", bound, unit)  # type: ignore[return-value]
+                 for i, v in enumerate(value))
 
 
 def _mapping(value: Any, where: str, required: set[str], optional: set[str] = frozenset()) -> dict:
@@ -330,12 +342,13 @@ def _joint(value: Any, where: str) -> JointSpec:
     d = _mapping(value, where, {"axis", "lower", "upper", "velocity", "effort"})
     if d["axis"] not in ("y", "z"):
         raise DescriptionError(f"{where}.axis: must be 'y' (pitch) or 'z' (yaw), got {d['axis']!r}")
-    lower, upper = _number(d["lower"], f"{where}.lower"), _number(d["upper"], f"{where}.upper")
+    lower = _number(d["lower"], f"{where}.lower", math.pi, "rad")
+    upper = _number(d["upper"], f"{where}.upper", math.pi, "rad")
     if not lower < 0.0 < upper:
         raise DescriptionError(f"{where}: limits must satisfy lower < 0 < upper, got [{lower}, {upper}]")
     return JointSpec(axis=d["axis"], lower=lower, upper=upper,
-                     velocity=_positive(d["velocity"], f"{where}.velocity"),
-                     effort=_positive(d["effort"], f"{where}.effort"))
+                     velocity=_positive(d["velocity"], f"{where}.velocity", MAX_JOINT_RATE, "rad/s"),
+                     effort=_positive(d["effort"], f"{where}.effort", MAX_EFFORT, "N m"))
 
 
 def _thruster(value: Any, where: str, n_links: int) -> ThrusterSpec:
@@ -343,9 +356,9 @@ def _thruster(value: Any, where: str, n_links: int) -> ThrusterSpec:
     if not isinstance(d["name"], str) or not d["name"]:
         raise DescriptionError(f"{where}.name: must be a non-empty string")
     return ThrusterSpec(name=d["name"], link=_link_index(d["link"], f"{where}.link", n_links),
-                        position=_vec3(d["position"], f"{where}.position"),
-                        rpy=_vec3(d.get("rpy", [0.0, 0.0, 0.0]), f"{where}.rpy"),
-                        max_thrust=_positive(d["max_thrust"], f"{where}.max_thrust"))
+                        position=_vec3(d["position"], f"{where}.position", MAX_LENGTH, "m"),
+                        rpy=_vec3(d.get("rpy", [0.0, 0.0, 0.0]), f"{where}.rpy", MAX_ANGLE, "rad"),
+                        max_thrust=_positive(d["max_thrust"], f"{where}.max_thrust", MAX_EFFORT, "N"))
 
 
 def _hydrodynamics(value: Any, where: str) -> tuple[str, StripCoefficients]:
@@ -360,7 +373,7 @@ def _hydrodynamics(value: Any, where: str) -> tuple[str, StripCoefficients]:
     bounds = {"normal_drag": 10.0, "skin_friction": 0.1, "end_drag": 10.0}
     values = {}
     for key, bound in bounds.items():
-        x = _number(d[key], f"{where}.{key}")
+        x = _number(d[key], f"{where}.{key}", bound, "")
         if not 0.0 <= x <= bound:
             raise DescriptionError(f"{where}.{key}: must be in [0, {bound}], got {x}")
         values[key] = x
@@ -372,4 +385,4 @@ def _cap(value: Any, where: str, n_links: int) -> CapSpec:
     if not isinstance(d["name"], str) or not d["name"]:
         raise DescriptionError(f"{where}.name: must be a non-empty string")
     return CapSpec(name=d["name"], link=_link_index(d["link"], f"{where}.link", n_links),
-                   position=_vec3(d["position"], f"{where}.position"))
+                   position=_vec3(d["position"], f"{where}.position", MAX_LENGTH, "m"))

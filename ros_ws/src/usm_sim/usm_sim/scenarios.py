@@ -5,6 +5,8 @@ from pathlib import Path
 
 from usm_msgs_py.scenario import Scenario, ScenarioError, load_scenario
 
+from .description import DescriptionError, description_for_scenario
+
 
 def scenarios_dir() -> Path:
     """``ros_ws/src/usm_sim/scenarios`` in a source or editable install, else
@@ -24,6 +26,8 @@ def resolve_scenario(name_or_path: str | Path) -> Path:
     """A path to a YAML file, or the name of a shipped scenario."""
     path = Path(name_or_path)
     if path.suffix in (".yaml", ".yml") or path.exists():
+        if path.is_dir():
+            raise ScenarioError(f"{path}: is a folder, not a scenario file")
         if not path.is_file():
             raise ScenarioError(f"{path}: no such scenario file")
         return path
@@ -35,4 +39,12 @@ def resolve_scenario(name_or_path: str | Path) -> Path:
 
 
 def open_scenario(name_or_path: str | Path) -> Scenario:
-    return load_scenario(resolve_scenario(name_or_path))
+    """Load and validate a scenario, its ``robot:`` overrides and ``initial.joints``
+    included (against the robot description), so that a bad one is refused before
+    any node starts. ScenarioError names the file and the field."""
+    scenario = load_scenario(resolve_scenario(name_or_path))
+    try:
+        description_for_scenario(scenario)
+    except DescriptionError as exc:
+        raise ScenarioError(f"{scenario.source}: {exc}") from None
+    return scenario
