@@ -312,3 +312,83 @@ def test_metrics_json_is_strict_json_with_reasons_for_nulls():
     assert back["null_reasons"] == {"final_distance_to_goal": "not finite: nan",
                                     "min_cap_distance/cap_head": "not finite: inf"}
     assert "null_reasons" not in strict_metrics({"sim_time": 1.0})
+
+
+def _point_stamped(p):
+    return T["geometry_msgs/msg/PointStamped"](header=_header(0.0), point=_point(p))
+
+
+def test_rejected_paths_and_goals_never_become_the_reference(tmp_path):
+    """Empty, 1-pose, NaN, inf and repeated paths (all rejected by WLOS) and a NaN goal
+    sent after a valid one leave the valid ones in effect (issue 16, case 3)."""
+    bag = SyntheticBag(tmp_path / "bag")
+    bag.write(contract.PATH, 0.0, _path([(0, 0, 0), (20, 0, 0)]))
+    bag.write(contract.GOAL, 0.0, _point_stamped((20, 0, 0)))
+    for k, bad in enumerate([[], [(1, 1, 1)], [(0, 0, 0), (math.nan, 0, 0)],
+                             [(0, 0, 0), (math.inf, 0, 0)], [(2, 2, 2), (2, 2, 2)]]):
+        bag.write(contract.PATH, 0.1 + k, _path(bad))
+    bag.write(contract.GOAL, 6.0, _point_stamped((math.nan, 0, 0)))
+    for k in range(11):
+        bag.write(contract.ODOM, 1000.0 + k, _odom(k * DT, (0.5 * k * DT, 0.1, 0.0)))
+    bag.close()
+    metrics = analyze(tmp_path / "bag", tmp_path / "out")
+    assert metrics["path_deviation_integral"] == pytest.approx(0.1 * 10 * DT)
+    from usm_guidance.analysis.reader import read_run
+    assert read_run(tmp_path / "bag").goal.tolist() == [20, 0, 0]
+    assert metrics["null_reasons"]["final_distance_to_goal"] == "no /robot_description"
+    json.loads((tmp_path / "out" / "metrics.json").read_text())
+
+
+def test_active_path_wins_over_what_was_sent(tmp_path):
+    bag = SyntheticBag(tmp_path / "bag")
+    bag.write(contract.PATH, 0.0, _path([(0, 5, 0), (20, 5, 0)]))           # sent, never accepted
+    bag.write(contract.PATH_ACTIVE, 0.0, _path([(0, 0, 0), (20, 0, 0)]))    # what WLOS follows
+    bag.write(contract.PATH_ACTIVE, 0.5, _path([]))                          # then: stop and hold
+    bag.close()
+    from usm_guidance.analysis.reader import read_run
+    assert read_run(tmp_path / "bag").waypoints.tolist() == [[0, 0, 0], [20, 0, 0]]
+
+
+def test_empty_bag_gives_null_metrics_with_reasons(tmp_path):
+    SyntheticBag(tmp_path / "bag").close()
+    metrics = analyze(tmp_path / "bag", tmp_path / "out")
+    assert all(metrics[k] is None for k in ("path_deviation_integral", "sim_time"))
+    assert metrics["null_reasons"]["path_deviation_integral"] == "no /usm/odom samples"
+    assert metrics["null_reasons"]["wall_time"] == "no /clock"
+
+
+def test_reasons_name_the_missing_input_or_an_unreached_state(tmp_path):
+    straight_run(tmp_path / "bag", offset=0.5, duration=2.0)   # never inside the 0.1 m band
+    metrics = analyze(tmp_path / "bag", tmp_path / "out")
+    reasons = metrics["null_reasons"]
+    assert reasons["convergence_time"] == "not reached in this run"
+    assert reasons["thruster_actuation_integral"] == "no /usm/thrust samples"
+    assert reasons["min_cap_distance"] == "no /robot_description"
+
+
+@pytest.mark.parametrize("make", ["folder", "garbage", "missing"])
+def test_not_a_bag_is_refused_by_name(tmp_path, capsys, make):
+    from usm_guidance.analysis.cli import analyze_main, compare_main
+    target = tmp_path / "x"
+    if make == "folder":
+        target.mkdir()
+        (target / "notes.txt").write_text("hello")
+    elif make == "garbage":
+        target = tmp_path / "x.mcap"
+        target.write_bytes(bytes(range(256)) * 4)
+    assert analyze_main([str(target), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert str(target) in err and ("not a readable rosbag2 bag" in err or "no such bag" in err)
+    straight_run(tmp_path / "good")
+    assert compare_main([str(tmp_path / "good"), str(target)]) == 2
+    assert "Traceback" not in capsys.readouterr().err
+
+
+def test_compare_refuses_a_run_that_failed_before_it_started(tmp_path, capsys):
+    from usm_guidance.analysis.cli import compare_main
+    straight_run(tmp_path / "good")
+    failed = tmp_path / "failed"
+    failed.mkdir()
+    SyntheticBag(failed / "bag").close()           # the recorder ran, the simulator never did
+    assert compare_main([str(tmp_path / "good"), str(failed)]) == 2
+    assert "no /usm/odom samples" in capsys.readouterr().err

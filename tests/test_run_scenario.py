@@ -286,23 +286,30 @@ def test_send_path_and_goal_reach_a_subscriber_and_set_the_speed(ros_env, nodes)
     node = rclpy.create_node("send_listener", context=context)
     executor = rclpy.executors.SingleThreadedExecutor(context=context)
     executor.add_node(node)
-    got = {"path": [], "goal": []}
+    got = {"path": [], "goal": [], "active": []}
     node.create_subscription(PathMsg, contract.PATH, got["path"].append, contract.LATCHED_QOS)
     node.create_subscription(PointStamped, contract.GOAL, got["goal"].append, contract.LATCHED_QOS)
+    node.create_subscription(PathMsg, contract.PATH_ACTIVE, got["active"].append,
+                             contract.LATCHED_QOS)
     nodes.start("usm_wlos", "--ros-args", "-p", "use_sim_time:=true")
     try:
         # two subscribers: WLOS and this test's listener
         result = _script("send_path.sh", "0,0,-5", "10,0,-5", "10,10,-5", "--speed", "0.3",
                          "--subscribers", "2", env=ros_env)
         assert result.returncode == 0, result.stdout + result.stderr
+        assert ("sent 3 waypoints [0.0, 0.0, -5.0] ... [10.0, 10.0, -5.0] on /usm/path "
+                "to 2 subscribers") in result.stdout
         assert "surge_speed 0.3 m/s: set" in result.stdout
         result = _script("send_goal.sh", "6", "0.5", "-5", env=ros_env)
         assert result.returncode == 0, result.stdout + result.stderr
+        assert "sent [6.0, 0.5, -5.0] on /usm/goal to 1 subscriber" in result.stdout
         deadline = time.monotonic() + 20
-        while (not got["path"] or not got["goal"]) and time.monotonic() < deadline:
+        while (not got["path"] or not got["goal"] or not got["active"]) \
+                and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.1)
-        assert [(p.pose.position.x, p.pose.position.y) for p in got["path"][-1].poses] == \
-            [(0, 0), (10, 0), (10, 10)]
+        for msg in (got["path"][-1], got["active"][-1]):     # sent, and accepted by WLOS
+            assert [(p.pose.position.x, p.pose.position.y) for p in msg.poses] == \
+                [(0, 0), (10, 0), (10, 10)]
         assert (got["goal"][-1].point.x, got["goal"][-1].point.z) == (6.0, -5.0)
         client = node.create_client(GetParameters, "/wlos_guidance/get_parameters")
         assert client.wait_for_service(timeout_sec=20)
@@ -317,7 +324,8 @@ def test_send_path_and_goal_reach_a_subscriber_and_set_the_speed(ros_env, nodes)
 
 def test_send_goal_without_subscriber_times_out(ros_env):
     result = _script("send_goal.sh", "1", "2", "3", "--timeout", "1", env=ros_env)
-    assert result.returncode == 1 and "no subscriber" in result.stdout
+    assert result.returncode == 1
+    assert "to 0 subscribers; 1 wanted within 1 s" in result.stdout
 
 
 def test_send_path_stop_sends_an_empty_path_and_needs_waypoints_or_stop(ros_env, nodes):
@@ -350,4 +358,28 @@ def test_send_path_stop_sends_an_empty_path_and_needs_waypoints_or_stop(ros_env,
         rclpy.shutdown(context=ctx)
     assert sender.returncode == 0, output
     assert got and len(got[0].poses) == 0
-    assert "0 waypoints" in output
+    assert "sent an empty path (stop and hold) on /usm/path to 1 subscriber" in output
+
+
+def test_bag_holds_the_path_in_effect_after_the_sender_left(ros_env, nodes, tmp_path):
+    """A sender's transient-local sample leaves with it; the recorder still records the
+    path WLOS accepted, on /usm/path_active, and the analysis reads that one."""
+    from usm_guidance.analysis.reader import read_run
+    from usm_msgs_py.bag import read_bag
+    nodes.start("usm_wlos", "--ros-args", "-p", "use_sim_time:=true")
+    result = _script("send_path.sh", "0,0,-5", "10,0,-5", env=ros_env)
+    assert result.returncode == 0, result.stdout + result.stderr
+    bag = tmp_path / "bag"
+    rec = nodes.start("usm_recorder", "--ros-args", "-p", f"output:={bag}",
+                      "-p", "discovery_period:=0.1")
+    bad = _script("send_path.sh", "0,0,-5", "0,0,-5", env=ros_env)   # refused by the sender
+    assert bad.returncode == 2 and "repeats the previous waypoint" in bad.stderr
+    deadline = time.monotonic() + 30
+    while run_scenario._recorded_counts(bag) is None or \
+            not run_scenario._recorded_counts(bag).get("/usm/path_active"):
+        assert time.monotonic() < deadline, "the recorder recorded no /usm/path_active"
+        time.sleep(0.2)
+    assert nodes.stop(rec) == 0
+    active = [m for m in read_bag(bag, {"/usm/path_active"})]
+    assert len(active) == 1 and len(active[0].msg.poses) == 2
+    assert read_run(bag).waypoints.tolist() == [[0, 0, -5], [10, 0, -5]]

@@ -78,6 +78,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+from usm_msgs_py.limits import MAX_COORDINATE
 
 from usm_motion_control.chains import chain_of_frame, solve_split
 from usm_motion_control.joint_integration import integrate_joint_reference
@@ -199,6 +200,8 @@ class CaPlanner:
         g = np.asarray(goal, dtype=float).reshape(-1)
         if g.shape != (3,) or not np.all(np.isfinite(g)):
             return f"goal must be 3 finite numbers, got {np.asarray(goal).tolist()}"
+        if np.any(np.abs(g) > MAX_COORDINATE):
+            return f"goal {g.tolist()} is outside +-{MAX_COORDINATE:g} m"
         obstacles = self.obstacles if obstacles is None else obstacles
         closest = obstacles.closest(g)
         if closest.distance <= 0.0:

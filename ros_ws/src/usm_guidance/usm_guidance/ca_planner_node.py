@@ -55,7 +55,7 @@ from usm_motion_control.kinematics import UsmKinematics
 from usm_motion_control.lockstep_node import Input, LockstepNode
 from usm_msgs_py import contract
 from usm_msgs_py.convert import (finite, joint_state_ordered, joint_state_to_msg,
-                                 obstacles_from_markers, odometry_from_msg,
+                                 obstacles_from_markers, odometry_from_msg, point_stamped_to_msg,
                                  twist_stamped_to_msg, vector3_from_msg)
 from usm_msgs_py.node_tools import declare, run_node
 
@@ -114,6 +114,8 @@ class CaPlannerNode(LockstepNode):
         self.create_subscription(MarkerArray, contract.OBSTACLES, self.on_obstacles,
                                  contract.LATCHED_QOS)
         self.create_subscription(PointStamped, contract.GOAL, self.on_goal, contract.LATCHED_QOS)
+        self.pub_goal_active = self.create_publisher(PointStamped, contract.GOAL_ACTIVE,
+                                                     contract.LATCHED_QOS)
         self.subscribe_inputs(
             [Input("joint_states", JointState, contract.JOINT_STATES, contract.STATE_QOS),
              Input("odom", Odometry, contract.ODOM, contract.STATE_QOS)],
@@ -181,6 +183,8 @@ class CaPlannerNode(LockstepNode):
                     if self.planner.goal is not None else "no goal: holding still")
             self.get_logger().error(f"goal rejected: {exc}; {kept}")
             return
+        self.pub_goal_active.publish(point_stamped_to_msg(self.get_clock().now().nanoseconds,
+                                                          self.planner.goal))
         self.get_logger().info(f"goal accepted: {goal.round(3).tolist()}")
 
     # -- lockstep state ---------------------------------------------------------------

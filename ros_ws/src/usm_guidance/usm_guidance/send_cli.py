@@ -9,8 +9,11 @@ Like ``ros2 topic pub --once``: the message is published transient-local
 (LATCHED_QOS, so WLOS / the CA planner get it even if they start later while
 this process still runs), then the command waits until ``--subscribers``
 subscribers (default 1) matched (or ``--timeout`` seconds) and a little
-longer so the reliable transport delivers it, and exits. Exit code 0 when
-they matched, 1 otherwise.
+longer so the reliable transport delivers it, and exits, saying what it sent
+and to how many subscribers. Exit code 0 when they matched, 1 otherwise, 2 on
+a bad argument. Whether the guidance accepted it shows on
+``/usm/path_active`` / ``/usm/goal_active``, which the guidance re-publishes
+latched, so a recorder started before or after this command records it.
 
 A path file's ``speed`` or ``--speed`` (which wins) is the guidance's surge
 speed: nav_msgs/Path has no speed field, so it is set as WLOS's
@@ -27,13 +30,19 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from usm_msgs_py.scenario import ScenarioError, _path
+from usm_msgs_py.limits import MAX_COORDINATE
+from usm_msgs_py.scenario import ScenarioError, _path, parse_yaml
 
 
 def parse_waypoints(items: list[str]) -> tuple[np.ndarray, float | None]:
     """Waypoints from one YAML file or from inline ``x,y,z`` triples; (N x 3, speed)."""
     if len(items) == 1 and Path(items[0]).suffix in (".yaml", ".yml"):
-        data = yaml.safe_load(Path(items[0]).read_text())
+        try:
+            data = parse_yaml(Path(items[0]).read_text())
+        except UnicodeDecodeError:
+            raise ScenarioError(f"{items[0]}: not a text (UTF-8) file") from None
+        except IsADirectoryError:
+            raise ScenarioError(f"{items[0]}: is a folder, not a path file") from None
         if isinstance(data, dict) and "path" in data:
             data = data["path"]           # a scenario file: use its path
         if isinstance(data, list):
@@ -55,8 +64,9 @@ def parse_waypoints(items: list[str]) -> tuple[np.ndarray, float | None]:
 
 
 def _publish_latched(topic: str, msg_type: type, msg: object, timeout: float, subscribers: int,
-                     speed: float | None = None) -> tuple[bool, str | None]:
-    """Publish latched, wait for ``subscribers`` matches; (matched, error setting the speed)."""
+                     speed: float | None = None) -> tuple[int, str | None]:
+    """Publish latched, wait for ``subscribers`` matches; (subscribers matched, error
+    setting the speed)."""
     import rclpy
     from rclpy.context import Context
 
@@ -74,8 +84,8 @@ def _publish_latched(topic: str, msg_type: type, msg: object, timeout: float, su
         deadline = time.monotonic() + timeout
         while pub.get_subscription_count() < subscribers and time.monotonic() < deadline:
             time.sleep(0.05)
-        matched = pub.get_subscription_count() >= subscribers
-        if matched:
+        matched = pub.get_subscription_count()
+        if matched >= subscribers:
             time.sleep(0.5)             # let the reliable transport deliver it
         node.destroy_node()
         return matched, speed_error
@@ -84,15 +94,38 @@ def _publish_latched(topic: str, msg_type: type, msg: object, timeout: float, su
 
 
 def _add_wait_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--subscribers", type=int, default=1,
+    parser.add_argument("--subscribers", type=_count, default=1,
                         help="wait until this many subscribers matched (default 1)")
-    parser.add_argument("--timeout", type=float, default=10.0,
+    parser.add_argument("--timeout", type=_seconds, default=10.0,
                         help="s to wait for the subscribers")
 
 
-def _not_matched(args: argparse.Namespace) -> str:
-    wanted = "no subscriber" if args.subscribers == 1 else f"fewer than {args.subscribers} subscribers"
-    return f"; {wanted} within {args.timeout:g} s"
+def _count(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a whole number, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
+    return value
+
+
+def _seconds(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a time in s, got {text!r}") from None
+    if not (np.isfinite(value) and value > 0.0):
+        raise argparse.ArgumentTypeError(f"must be a finite time > 0 s, got {text!r}")
+    return value
+
+
+def _delivery(matched: int, args: argparse.Namespace) -> str:
+    """"to 2 subscribers", or why not all that were asked for matched."""
+    told = f"to {matched} subscriber{'s' if matched != 1 else ''}"
+    if matched >= args.subscribers:
+        return told
+    return f"{told}; {args.subscribers} wanted within {args.timeout:g} s"
 
 
 def send_path_main(argv: list[str] | None = None) -> int:
@@ -122,13 +155,14 @@ def send_path_main(argv: list[str] | None = None) -> int:
         print(f"send_path: --speed must be > 0, got {speed}", file=sys.stderr)
         return 2
     msg = convert.path_to_msg(0, waypoints)
-    ok, speed_error = _publish_latched(contract.PATH, PathMsg, msg, args.timeout,
-                                       args.subscribers, speed)
-    print(f"send_path: {len(waypoints)} waypoints on {contract.PATH}"
-          + ("" if ok else _not_matched(args)))
+    matched, speed_error = _publish_latched(contract.PATH, PathMsg, msg, args.timeout,
+                                            args.subscribers, speed)
+    what = "an empty path (stop and hold)" if args.stop else (
+        f"{len(waypoints)} waypoints {waypoints[0].tolist()} ... {waypoints[-1].tolist()}")
+    print(f"send_path: sent {what} on {contract.PATH} {_delivery(matched, args)}")
     if speed is not None:
         print(f"send_path: surge_speed {speed:g} m/s: " + (speed_error or "set"))
-    return 0 if ok and speed_error is None else 1
+    return 0 if matched >= args.subscribers and speed_error is None else 1
 
 
 def send_goal_main(argv: list[str] | None = None) -> int:
@@ -137,15 +171,18 @@ def send_goal_main(argv: list[str] | None = None) -> int:
     from usm_msgs_py import contract, convert
     p = argparse.ArgumentParser(prog="send_goal.sh", description="Publish an end-effector goal on "
                                 f"{contract.GOAL} (latched).")
-    p.add_argument("xyz", nargs=3, type=float, metavar=("X", "Y", "Z"), help="goal in world, m")
+    for axis in "xyz":
+        p.add_argument(axis, type=float, help=f"goal {axis} in world, m")
     _add_wait_arguments(p)
     args = p.parse_args(argv)
-    if not np.all(np.isfinite(args.xyz)):
-        print("send_goal: the goal must be finite", file=sys.stderr)
+    goal = [args.x, args.y, args.z]
+    if not np.all(np.isfinite(goal)) or np.any(np.abs(goal) > MAX_COORDINATE):
+        p.print_usage(sys.stderr)
+        print(f"send_goal: the goal must be finite and within +-{MAX_COORDINATE:g} m, "
+              f"got {goal}", file=sys.stderr)
         return 2
     msg = PointStamped(header=convert.header(0, contract.WORLD_FRAME),
-                       point=convert.point_to_msg(args.xyz))
-    ok, _ = _publish_latched(contract.GOAL, PointStamped, msg, args.timeout, args.subscribers)
-    print(f"send_goal: {args.xyz} on {contract.GOAL}"
-          + ("" if ok else _not_matched(args)))
-    return 0 if ok else 1
+                       point=convert.point_to_msg(goal))
+    matched, _ = _publish_latched(contract.GOAL, PointStamped, msg, args.timeout, args.subscribers)
+    print(f"send_goal: sent {goal} on {contract.GOAL} {_delivery(matched, args)}")
+    return 0 if matched >= args.subscribers else 1

@@ -76,6 +76,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.spatial.transform import Rotation
+from usm_msgs_py.limits import MAX_COORDINATE
 
 MIN_SEGMENT = 1e-3      # m: a segment shorter than this is refused
 END_BEHAVIOURS = ("hold", "continue")
@@ -89,7 +90,7 @@ def clean_waypoints(waypoints: np.ndarray) -> np.ndarray:
     """Validate waypoints (N x 3, world) as a path; return them as a float array.
 
     Raises :class:`PathError` naming the reason: a wrong shape, non-finite
-    numbers, a single waypoint, all waypoints equal, or a segment shorter than
+    numbers, a coordinate beyond ``limits.MAX_COORDINATE``, a single waypoint, all waypoints equal, or a segment shorter than
     ``MIN_SEGMENT`` (1 mm). An empty array is not a path either (the node
     treats it as "stop here").
     """
@@ -99,6 +100,10 @@ def clean_waypoints(waypoints: np.ndarray) -> np.ndarray:
     if not np.all(np.isfinite(w)):
         bad = sorted({int(i) for i in np.argwhere(~np.isfinite(w))[:, 0]})
         raise PathError(f"waypoints {bad} are not finite (NaN or inf)")
+    far = np.flatnonzero(np.any(np.abs(w) > MAX_COORDINATE, axis=1))
+    if len(far):
+        raise PathError(f"waypoint {int(far[0])} {w[far[0]].tolist()} is outside "
+                        f"+-{MAX_COORDINATE:g} m")
     if len(w) == 0:
         raise PathError("the path has no waypoints")
     if len(w) == 1:

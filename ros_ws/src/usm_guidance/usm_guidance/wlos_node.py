@@ -39,7 +39,7 @@ from scipy.spatial.transform import Rotation
 
 from usm_msgs_py import contract
 from usm_msgs_py.convert import (finite, header, odometry_from_msg, path_from_msg,
-                                 status_array, time_from_msg, twist_stamped_to_msg,
+                                 path_to_msg, status_array, time_from_msg, twist_stamped_to_msg,
                                  vector3_to_msg)
 from usm_msgs_py.node_tools import declare, run_node
 from usm_msgs_py.status_rate import StatusRate
@@ -93,6 +93,8 @@ class WlosNode(Node):
         self.last_outputs: tuple | None = None
         self.pub_cmd = self.create_publisher(TwistStamped, contract.CMD_VEL, contract.COMMAND_QOS)
         self.pub_los = self.create_publisher(Vector3Stamped, contract.LOS, contract.STATE_QOS)
+        self.pub_path_active = self.create_publisher(Path, contract.PATH_ACTIVE,
+                                                     contract.LATCHED_QOS)
         self.pub_status = self.create_publisher(DiagnosticArray, contract.STATUS,
                                                 contract.STATUS_QOS)
         self.create_subscription(Path, contract.PATH, self.on_path, contract.LATCHED_QOS)
@@ -106,6 +108,8 @@ class WlosNode(Node):
             kept = "keeping the previous path" if self.guidance.waypoints is not None else "no path"
             self.get_logger().error(f"rejected path of {len(waypoints)} waypoints: {exc}; {kept}")
             return
+        active = np.zeros((0, 3)) if len(waypoints) == 0 else self.guidance.waypoints
+        self.pub_path_active.publish(path_to_msg(self.get_clock().now().nanoseconds, active))
         if len(waypoints) == 0:
             self.get_logger().info("empty path: stopping, holding the base where it is")
             return

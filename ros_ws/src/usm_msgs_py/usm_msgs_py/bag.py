@@ -32,6 +32,7 @@ from __future__ import annotations
 import os
 import struct
 from collections.abc import Iterable, Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
 from io import StringIO
 from pathlib import Path
@@ -39,7 +40,7 @@ from typing import Any
 
 from mcap.opcode import Opcode
 from mcap.writer import MCAP0_MAGIC, CompressionType, Writer
-from rosbags.highlevel import AnyReader
+from rosbags.highlevel import AnyReader, AnyReaderError
 from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness,
                                 QosReliability, QosTime)
 from rosbags.rosbag2.metadata import dump_qos_v9
@@ -49,6 +50,10 @@ import yaml
 
 ROSBAG2_VERSION = 9
 DEFAULT_CHUNK_SIZE = 256 * 1024        # bytes; flush() also closes chunks on a timer
+
+
+class BagError(ValueError):
+    """Not a bag that can be read; the message names the path and why."""
 
 
 def jazzy_typestore() -> Typestore:
@@ -294,9 +299,23 @@ class BagTopic:
     count: int
 
 
+@contextmanager
+def _open(path: str | Path) -> Iterator[AnyReader]:
+    """An open AnyReader with the Jazzy typestore, closed on exit; or :class:`BagError`."""
+    try:
+        reader = AnyReader([Path(path)], default_typestore=jazzy_typestore())
+        reader.open()
+    except (OSError, AnyReaderError) as exc:
+        raise BagError(f"{path}: not a readable rosbag2 bag: {exc}") from None
+    try:
+        yield reader
+    finally:
+        reader.close()
+
+
 def bag_info(path: str | Path) -> list[BagTopic]:
     """The topics of any rosbag2 bag with type, recorded QoS and message count."""
-    with AnyReader([Path(path)], default_typestore=jazzy_typestore()) as reader:
+    with _open(path) as reader:
         return [BagTopic(c.topic, c.msgtype, list(getattr(c.ext, "offered_qos_profiles", [])),
                          c.msgcount) for c in reader.connections]
 
@@ -305,7 +324,7 @@ def read_raw(path: str | Path, topics: Iterable[str] | None = None
              ) -> Iterator[tuple[str, str, int, bytes]]:
     """(topic, type, log_time ns, CDR bytes) of every message of ``topics``, in time order."""
     wanted = None if topics is None else set(topics)
-    with AnyReader([Path(path)], default_typestore=jazzy_typestore()) as reader:
+    with _open(path) as reader:
         connections = [c for c in reader.connections if wanted is None or c.topic in wanted]
         for connection, timestamp, raw in reader.messages(connections=connections):
             yield connection.topic, connection.msgtype, timestamp, bytes(raw)
@@ -316,9 +335,10 @@ def read_bag(path: str | Path, topics: Iterable[str] | None = None) -> Iterator[
 
     Uses rosbags' AnyReader with the Jazzy typestore; definitions stored in the
     bag take precedence, so bags from other tools and distros read as well.
+    Raises :class:`BagError` when ``path`` is not a bag rosbags can open.
     """
     wanted = None if topics is None else set(topics)
-    with AnyReader([Path(path)], default_typestore=jazzy_typestore()) as reader:
+    with _open(path) as reader:
         connections = [c for c in reader.connections if wanted is None or c.topic in wanted]
         for connection, timestamp, raw in reader.messages(connections=connections):
             yield BagMessage(connection.topic, connection.msgtype, timestamp, bytes(raw),

@@ -15,6 +15,12 @@ QoS:
   lockstep simulator sees every command of every tick;
 * latched topics (robot description, obstacles, path, goal) are reliable and
   transient-local with depth 1: a late subscriber still gets the last message.
+
+``/usm/path`` and ``/usm/goal`` are what users send; ``/usm/path_active`` and
+``/usm/goal_active`` are what the guidance accepted and follows, re-published
+latched by the node that owns them (an empty path: stopped, holding). A
+recorder started after a sender left still records the path in effect, and
+the analysis reads the accepted one, never a rejected message.
 """
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile,
                        ReliabilityPolicy)
@@ -40,6 +46,8 @@ JOINT_STATES = "/usm/joint_states"
 OBSTACLES = "/usm/obstacles"
 PATH = "/usm/path"
 GOAL = "/usm/goal"
+PATH_ACTIVE = "/usm/path_active"
+GOAL_ACTIVE = "/usm/goal_active"
 LOS = "/usm/los"
 CMD_VEL = "/usm/cmd_vel"
 JOINT_CMD = "/usm/joint_cmd"
@@ -67,6 +75,8 @@ TOPICS: dict[str, tuple[str, QoSProfile]] = {
     OBSTACLES: ("visualization_msgs/msg/MarkerArray", LATCHED_QOS),
     PATH: ("nav_msgs/msg/Path", LATCHED_QOS),
     GOAL: ("geometry_msgs/msg/PointStamped", LATCHED_QOS),
+    PATH_ACTIVE: ("nav_msgs/msg/Path", LATCHED_QOS),
+    GOAL_ACTIVE: ("geometry_msgs/msg/PointStamped", LATCHED_QOS),
     LOS: ("geometry_msgs/msg/Vector3Stamped", STATE_QOS),
     CMD_VEL: ("geometry_msgs/msg/TwistStamped", COMMAND_QOS),
     JOINT_CMD: ("sensor_msgs/msg/JointState", COMMAND_QOS),
@@ -81,9 +91,9 @@ TOPICS: dict[str, tuple[str, QoSProfile]] = {
 # message of every one of these publishers, so no node's first messages are lost.
 PUBLISHED_BY: dict[str, tuple[str, ...]] = {
     SIM_NODE: (ROBOT_DESCRIPTION, CLOCK, ODOM, JOINT_STATES, THRUST, OBSTACLES, STATUS),
-    WLOS_NODE: (LOS, CMD_VEL, STATUS),
+    WLOS_NODE: (LOS, CMD_VEL, PATH_ACTIVE, STATUS),
     CONFIGURATION_NODE: (JOINT_CMD, STATUS),
-    CA_PLANNER_NODE: (CMD_VEL, JOINT_CMD, STATUS),
+    CA_PLANNER_NODE: (CMD_VEL, JOINT_CMD, GOAL_ACTIVE, STATUS),
     DYNAMIC_CONTROLLER_NODE: (WRENCH_CMD, STATUS),
     THRUST_ALLOCATION_NODE: (THRUST_CMD, STATUS),
     RECORDER_NODE: (STATUS,),

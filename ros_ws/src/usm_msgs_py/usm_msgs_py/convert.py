@@ -22,6 +22,7 @@ from std_msgs.msg import Header
 from visualization_msgs.msg import Marker, MarkerArray
 
 from .contract import BASE_FRAME, WORLD_FRAME
+from .limits import MAX_COORDINATE, MAX_OBSTACLE_SIZE
 from .scenario import Obstacle, Primitive
 
 _NS = 1_000_000_000
@@ -236,8 +237,8 @@ def obstacles_from_markers(msg: MarkerArray) -> tuple[Obstacle, ...]:
     appearance) and ordered by ``id`` within one; markers whose action is not
     ADD are skipped. ``rpy`` comes back as an equivalent rotation (extrinsic
     x-y-z), not necessarily the same three angles. Raises ValueError on a
-    marker type that is not a cylinder, cube or sphere, on non-finite numbers
-    or on non-positive sizes.
+    marker type that is not a cylinder, cube or sphere, on non-finite numbers,
+    on non-positive sizes and beyond the bounds of :mod:`.limits`.
     """
     groups: dict[str, list[Marker]] = {}
     for m in msg.markers:
@@ -257,6 +258,9 @@ def obstacles_from_markers(msg: MarkerArray) -> tuple[Obstacle, ...]:
             if np.any(scale <= 0.0) or np.linalg.norm(quat) < 1e-9:
                 raise ValueError(f"marker {m.ns}/{m.id}: scale must be > 0 and the "
                                  f"quaternion non-zero")
+            if np.any(np.abs(position) > MAX_COORDINATE) or np.any(scale > 2 * MAX_OBSTACLE_SIZE):
+                raise ValueError(f"marker {m.ns}/{m.id}: position beyond +-{MAX_COORDINATE:g} m "
+                                 f"or scale beyond {2 * MAX_OBSTACLE_SIZE:g} m")
             kind = _PRIMITIVE_TYPE[m.type]
             xyz = _floats(position)
             rpy = _floats(Rotation.from_quat(quat).as_euler("xyz"))

@@ -2,9 +2,11 @@
 
 ``usm_analyze`` reads a rosbag2 bag (no ROS graph needed), writes
 ``DIR/metrics.json`` (see :mod:`.metrics` for what each key means; null when
-the bag's topics do not allow it, or when it came out NaN or infinite, which
-``null_reasons`` then names: the file is strict JSON) and the PNG plots of
-:mod:`.plots` into ``DIR/plots``.
+the bag's topics do not allow it, the run never got there, or it came out NaN
+or infinite; ``null_reasons`` names why for each: the file is strict JSON)
+and the PNG plots of :mod:`.plots` into ``DIR/plots``. Any bag gives metrics,
+partial ones for a bag with few topics or an empty one; a path that is not a
+bag is refused by name (exit code 2).
 
 ``usm_compare`` prints a Table 5.2-style comparison of two runs: metric, A, B
 and B/A in percent. A run is a run folder (with ``metrics.json``), a
@@ -19,9 +21,10 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from usm_msgs_py.bag import BagError
 from usm_msgs_py.stop_watchdog import arm_stop_watchdog
 
-from .evaluate import METRIC_KEYS, evaluate
+from .evaluate import METRIC_KEYS, evaluate, null_reasons
 from .metrics import CONVERGENCE_BAND, GOAL_TOLERANCE
 from .plots import make_plots
 from .reader import read_run
@@ -30,11 +33,13 @@ from .reader import read_run
 CLI_STOP_GRACE = 1.5
 
 
-def strict_metrics(metrics: dict[str, Any]) -> dict[str, Any]:
+def strict_metrics(metrics: dict[str, Any], reasons: dict[str, str] | None = None
+                   ) -> dict[str, Any]:
     """``metrics`` with every NaN or infinite number (also inside per-CAP mappings and
-    lists) replaced by null, and ``null_reasons`` naming each such key and its value:
-    metrics.json must be JSON, which has no NaN or Infinity."""
-    reasons: dict[str, str] = {}
+    lists) replaced by null, and ``null_reasons``: ``reasons`` (why a metric is None)
+    and each such key with its value. metrics.json must be JSON, which has no NaN or
+    Infinity."""
+    reasons = dict(reasons or {})
 
     def clean(key: str, value: Any) -> Any:
         if isinstance(value, float) and not math.isfinite(value):
@@ -67,7 +72,7 @@ def analyze(bag: str | Path, out: str | Path, band: float = CONVERGENCE_BAND,
     metrics["analysed_until"] = until
     metrics["bag"] = str(Path(bag).resolve())
     metrics["topics"] = sorted(run.topics)
-    metrics = strict_metrics(metrics)
+    metrics = strict_metrics(metrics, null_reasons(run, ev.metrics))
     (out / "metrics.json").write_text(json.dumps(metrics, indent=2, sort_keys=False,
                                                  allow_nan=False) + "\n")
     make_plots(run, ev, out / "plots")
@@ -92,22 +97,43 @@ def analyze_main(argv: list[str] | None = None) -> int:
     if args.until is not None and not (math.isfinite(args.until) and args.until >= 0.0):
         print(f"analyze: --until: must be a finite time >= 0 s, got {args.until}", file=sys.stderr)
         return 2
-    metrics = analyze(args.bag, args.out, args.band, args.goal_tolerance, args.until)
+    try:
+        metrics = analyze(args.bag, args.out, args.band, args.goal_tolerance, args.until)
+    except BagError as exc:
+        print(f"analyze: {exc}", file=sys.stderr)
+        return 2
     print(json.dumps({k: metrics[k] for k in METRIC_KEYS}, indent=2))
     print(f"analyze: wrote {Path(args.out) / 'metrics.json'} and {Path(args.out) / 'plots'}/")
     return 0
 
 
+class RunWithoutMetrics(ValueError):
+    """A run folder or file that holds no metrics to compare; the message says why."""
+
+
 def load_metrics(run: str | Path) -> dict[str, Any]:
-    """Metrics of a run folder, a metrics.json file or a bag."""
+    """Metrics of a run folder, a metrics.json file or a bag (BagError, RunWithoutMetrics)."""
     path = Path(run)
     if path.is_file() and path.suffix == ".json":
-        return json.loads(path.read_text())
+        return _read_metrics(path)
     if (path / "metrics.json").is_file():
-        return json.loads((path / "metrics.json").read_text())
-    bag = path / "bag" if (path / "bag" / "metadata.yaml").exists() else path
+        return _read_metrics(path / "metrics.json")
+    bag = path / "bag" if (path / "bag").is_dir() else path
     run_data = read_run(bag)
+    if len(run_data.odom_t) == 0:
+        raise RunWithoutMetrics(f"{run}: its bag has no /usm/odom samples (a run that "
+                                f"failed before the simulator was released?)")
     return evaluate(run_data).metrics
+
+
+def _read_metrics(path: Path) -> dict[str, Any]:
+    try:
+        metrics = json.loads(path.read_text())
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise RunWithoutMetrics(f"{path}: not a metrics.json: {exc}") from None
+    if not isinstance(metrics, dict):
+        raise RunWithoutMetrics(f"{path}: not a metrics.json: not a mapping")
+    return metrics
 
 
 def _rows(a: dict[str, Any], b: dict[str, Any]) -> list[tuple[str, Any, Any]]:
@@ -153,6 +179,11 @@ def compare_main(argv: list[str] | None = None) -> int:
         if not Path(r).exists():
             print(f"compare: {r}: no such run", file=sys.stderr)
             return 2
+    try:
+        a, b = load_metrics(args.run_a), load_metrics(args.run_b)
+    except (BagError, RunWithoutMetrics) as exc:
+        print(f"compare: {exc}", file=sys.stderr)
+        return 2
     print(f"A = {args.run_a}\nB = {args.run_b}")
-    print(comparison_table(load_metrics(args.run_a), load_metrics(args.run_b)))
+    print(comparison_table(a, b))
     return 0

@@ -174,3 +174,35 @@ def evaluate(run: RunData, band: float = CONVERGENCE_BAND,
     m["convergence_band"] = band
     m["goal_tolerance"] = goal_tolerance
     return ev
+
+
+def null_reasons(run: RunData, metrics: dict[str, Any]) -> dict[str, str]:
+    """Why each metric of :data:`METRIC_KEYS` that is None could not be computed:
+    the first input it needs that the bag lacks, else that the run never got there
+    (e.g. a convergence time when the base never entered the band)."""
+    odom = "no /usm/odom samples" if len(run.odom_t) == 0 else None
+    path = "no accepted path (/usm/path_active, or a valid /usm/path)" \
+        if run.waypoints is None else None
+    model = ("no /robot_description" if not run.urdf else
+             "no /usm/joint_states with every joint" if run.joints is None else None)
+    obstacles = "no obstacles in /usm/obstacles" if not run.obstacles else None
+    goal = "no accepted goal and no path" if run.goal is None and run.waypoints is None else None
+    goal_model = model if run.goal is not None else None
+    clock = "no /clock" if len(run.clock) < 2 else None
+    needs = {
+        "thruster_actuation_integral": ["no /usm/thrust samples" if run.thrust is None else None],
+        "final_distance_to_goal": [odom, goal, goal_model],
+        "time_to_goal": [odom, goal, goal_model],
+        "min_cap_distance": [odom, model, obstacles],
+        "min_body_distance": [odom, model, obstacles],
+        "contacts": ["no contact count in the simulator's /usm/status"],
+        "sim_time": [odom if clock else None],
+        "wall_time": [clock],
+        "real_time_factor": [clock],
+    }
+    reasons = {}
+    for key in METRIC_KEYS:
+        if metrics.get(key) is None:
+            missing = [why for why in needs.get(key, [odom, path]) if why is not None]
+            reasons[key] = missing[0] if missing else "not reached in this run"
+    return reasons

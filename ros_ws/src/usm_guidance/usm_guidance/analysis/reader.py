@@ -1,7 +1,7 @@
 """Read a rosbag2 bag (any MCAP or sqlite3 bag rosbags opens) into numpy arrays.
 
-Only the standard topics of the contract are read (``/usm/path``,
-``/usm/goal``, ``/usm/odom``, ``/usm/joint_states``, ``/usm/thrust``,
+Only the standard topics of the contract are read (``/usm/path_active``,
+``/usm/goal_active``, ``/usm/path``, ``/usm/goal``, ``/usm/odom``, ``/usm/joint_states``, ``/usm/thrust``,
 ``/usm/obstacles``, ``/usm/status``, ``/robot_description``, ``/clock``);
 whatever a bag lacks stays empty / None. Times are simulated seconds from the
 messages' header stamps (``/clock`` values for the clock), so a bag recorded
@@ -9,7 +9,14 @@ with wall-clock or sim-time bag timestamps reads the same. ``until`` drops
 every timed sample after that simulated time: the runner passes the tick that
 met its stop condition, so the few ticks the simulator made before it was
 frozen do not enter the metrics (and two lockstep runs analyse the same
-samples). Messages are the
+samples).
+
+The path and goal are the ones the guidance accepted (``/usm/path_active``,
+``/usm/goal_active``: the last non-empty path, the last goal). A bag without
+them (recorded with a topic filter, or before they existed) falls back to the
+last ``/usm/path`` that is a valid path (:func:`usm_guidance.wlos.clean_waypoints`)
+and the last finite ``/usm/goal``: a message the guidance rejected never
+becomes the reference of the metrics. Messages are the
 rosbags dataclasses; the conversions of :mod:`usm_msgs_py.convert` only read
 attributes, so they apply to them unchanged.
 
@@ -25,6 +32,8 @@ import numpy as np
 from usm_msgs_py import contract, convert
 from usm_msgs_py.bag import read_bag
 from usm_msgs_py.scenario import Obstacle
+
+from ..wlos import PathError, clean_waypoints
 
 _NS = 1e-9
 
@@ -51,8 +60,8 @@ class StatusSample:
 class RunData:
     """Everything the analysis needs from one bag."""
     topics: dict[str, str] = field(default_factory=dict)       # topic -> type in the bag
-    waypoints: np.ndarray | None = None                        # N x 3, last /usm/path
-    goal: np.ndarray | None = None                             # 3, last /usm/goal
+    waypoints: np.ndarray | None = None                        # N x 3, the accepted path
+    goal: np.ndarray | None = None                             # 3, the accepted goal
     urdf: str | None = None
     obstacles: tuple[Obstacle, ...] | None = None              # None: no /usm/obstacles
     odom_t: np.ndarray = field(default_factory=lambda: np.zeros(0))
@@ -121,7 +130,8 @@ def read_run(bag: str | Path, until: float | None = None) -> RunData:
     joint_t, joint_names, joint_pos = [], [], []
     thrust_t, thrust_names, thrust_eff = [], [], []
     clock, clock_log = [], []
-    wanted = {contract.PATH, contract.GOAL, contract.ODOM, contract.JOINT_STATES, contract.THRUST,
+    sent_path = sent_goal = active_path = active_goal = None
+    wanted = {contract.PATH, contract.GOAL, contract.PATH_ACTIVE, contract.GOAL_ACTIVE, contract.ODOM, contract.JOINT_STATES, contract.THRUST,
               contract.OBSTACLES, contract.STATUS, contract.ROBOT_DESCRIPTION, contract.CLOCK}
     for m in read_bag(bag, wanted):
         data.topics[m.topic] = m.msgtype
@@ -139,10 +149,16 @@ def read_run(bag: str | Path, until: float | None = None) -> RunData:
             thrust_eff.append(list(msg.effort))
         elif m.topic == contract.CLOCK:
             clock.append(convert.time_from_msg(msg.clock) * _NS); clock_log.append(m.log_time * _NS)
+        elif m.topic == contract.PATH_ACTIVE:
+            waypoints = convert.path_from_msg(msg)
+            active_path = waypoints if len(waypoints) else active_path
+        elif m.topic == contract.GOAL_ACTIVE:
+            active_goal = convert.vector3_from_msg(msg.point)
         elif m.topic == contract.PATH:
-            data.waypoints = convert.path_from_msg(msg)
+            sent_path = _valid_path(convert.path_from_msg(msg), sent_path)
         elif m.topic == contract.GOAL:
-            data.goal = convert.vector3_from_msg(msg.point)
+            goal = convert.vector3_from_msg(msg.point)
+            sent_goal = goal if np.all(np.isfinite(goal)) else sent_goal
         elif m.topic == contract.ROBOT_DESCRIPTION:
             data.urdf = msg.data
         elif m.topic == contract.OBSTACLES:
@@ -161,6 +177,14 @@ def read_run(bag: str | Path, until: float | None = None) -> RunData:
     data.thrust = _series(thrust_t, thrust_names, thrust_eff)
     data.clock = np.array(clock)
     data.clock_log = np.array(clock_log)
-    if data.waypoints is not None and len(data.waypoints) == 0:
-        data.waypoints = None
+    data.waypoints = active_path if contract.PATH_ACTIVE in data.topics else sent_path
+    data.goal = active_goal if contract.GOAL_ACTIVE in data.topics else sent_goal
     return data
+
+
+def _valid_path(waypoints: np.ndarray, previous: np.ndarray | None) -> np.ndarray | None:
+    """``waypoints`` if the guidance would accept them as a path, else ``previous``."""
+    try:
+        return clean_waypoints(waypoints)
+    except PathError:
+        return previous
