@@ -5,6 +5,7 @@
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 "$root/scripts/setup.sh"
+source "$root/scripts/_ros_env.sh"
 if [[ $# -lt 1 || "$1" == -* ]]; then
   echo "usage: scripts/record.sh BAG_DIR [TOPIC_OR_PATTERN ...] [--ros-args ...]" >&2
   exit 2

@@ -3,4 +3,5 @@
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 "$root/scripts/setup.sh"
+source "$root/scripts/_ros_env.sh"
 exec "$root/.venv/bin/usm_send_path" "$@"

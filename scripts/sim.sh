@@ -21,6 +21,5 @@ while [[ $# -gt 0 ]]; do
     *) scenario="$1"; shift ;;
   esac
 done
-export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
-export FASTDDS_BUILTIN_TRANSPORTS="${FASTDDS_BUILTIN_TRANSPORTS:-UDPv4}"
+source "$root/scripts/_ros_env.sh"
 exec "$root/.venv/bin/usm_sim_node" --ros-args -p "scenario:=$scenario" "${params[@]}" "$@"
