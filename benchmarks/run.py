@@ -38,6 +38,10 @@ def main(argv: list[str] | None = None) -> int:
                         help="run only bench_<ONLY>.py (repeatable)")
     args = parser.parse_args(argv)
     modules = sorted(HERE.glob("bench_*.py"))
+    names = [m.stem.removeprefix("bench_") for m in modules]
+    unknown = [name for name in args.only if name not in names]
+    if unknown:
+        parser.error(f"--only: no benchmark {', '.join(unknown)} (benchmarks: {', '.join(names)})")
     if args.only:
         modules = [m for m in modules if m.stem.removeprefix("bench_") in args.only]
     figures: dict[str, dict[str, float | str]] = {}

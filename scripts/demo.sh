@@ -5,9 +5,13 @@
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 "$root/scripts/setup.sh"
-scenario="${1:-waypoint_navigation}"
-[[ $# -gt 0 ]] && shift
-out="$root/runs/$(date +%Y%m%d-%H%M%S)-$(basename "$scenario" .yaml)"
+if [[ "${1:-}" == "-h" || "${1:-}" == "--help" ]]; then
+  sed -n '2,4p' "$0" | sed 's/^# \{0,1\}//'
+  exit 0
+fi
+scenario="waypoint_navigation"
+if [[ $# -gt 0 && "$1" != -* ]]; then scenario="$1"; shift; fi
+out="$root/runs/$(date +%Y%m%d-%H%M%S)-$(basename -- "$scenario" .yaml)"
 "$root/.venv/bin/usm_run_scenario" "$scenario" --out "$out" "$@"
 echo
 echo "demo.sh: bag:     $out/bag"

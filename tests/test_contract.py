@@ -28,7 +28,8 @@ def test_every_topic_type_imports_and_qos_is_reliable():
 def test_latched_topics_are_transient_local():
     latched = {t for t, (_, qos) in contract.TOPICS.items()
                if qos.durability == DurabilityPolicy.TRANSIENT_LOCAL}
-    assert latched == {contract.ROBOT_DESCRIPTION, contract.OBSTACLES, contract.PATH, contract.GOAL}
+    assert latched == {contract.ROBOT_DESCRIPTION, contract.OBSTACLES, contract.PATH, contract.GOAL,
+                       contract.PATH_ACTIVE, contract.GOAL_ACTIVE}
 
 
 def test_topic_constants_are_all_in_the_table():

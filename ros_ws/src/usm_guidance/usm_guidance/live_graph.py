@@ -40,6 +40,7 @@ from usm_msgs_py.stop_watchdog import arm_stop_watchdog, disarm_stop_watchdog
 
 from .run_scenario import (CONTROLLERS, NODES, RECORDER, RUNNER_STOP_GRACE, SIM, Processes,
                            RunError, node_parameters, parse_overrides, write_params_file)
+from .scenario_checks import check_geometry
 
 DEFAULT_SCENARIO = "open_water"
 # s of wall time without a valid command before the simulator zeroes the thrust: 6 control
@@ -76,6 +77,7 @@ def graph_parameters(args: argparse.Namespace) -> tuple[list[str], dict[str, dic
     from usm_sim.scenarios import open_scenario
     try:
         scenario = open_scenario(args.scenario)
+        check_geometry(scenario)
     except ScenarioError as exc:
         raise RunError(f"invalid scenario: {exc}", 2) from None
     nodes = ([RECORDER] if args.record else []) + [SIM, *reversed(CONTROLLERS[args.mode])]

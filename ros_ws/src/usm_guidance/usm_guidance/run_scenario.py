@@ -462,8 +462,11 @@ def check_nodes_exist(mode: str) -> list[str]:
 def run(args: argparse.Namespace) -> int:
     from usm_sim.scenarios import open_scenario
 
+    from .scenario_checks import check_geometry
+
     try:
         scenario = open_scenario(args.scenario)
+        check_geometry(scenario)
     except ScenarioError as exc:
         raise RunError(f"invalid scenario: {exc}", 2) from None
     scenario_path = Path(scenario.source).resolve()

@@ -43,6 +43,8 @@ def parse_waypoints(items: list[str]) -> tuple[np.ndarray, float | None]:
             raise ScenarioError(f"{items[0]}: not a text (UTF-8) file") from None
         except IsADirectoryError:
             raise ScenarioError(f"{items[0]}: is a folder, not a path file") from None
+        except OSError as exc:
+            raise ScenarioError(f"{items[0]}: cannot read: {exc.strerror}") from None
         if isinstance(data, dict) and "path" in data:
             data = data["path"]           # a scenario file: use its path
         if isinstance(data, list):

@@ -51,10 +51,10 @@ def arm_stop_watchdog(grace: float, name: str) -> None:
     obeyed. Call from the main thread once the stop handlers are installed;
     a second call does nothing."""
     global _armed
-    if _armed is not None:
-        return
     if not grace > 0.0:
         raise ValueError(f"grace: must be > 0 s, got {grace!r}")
+    if _armed is not None:
+        return
     read_end, write_end = os.pipe()
     os.set_blocking(write_end, False)
     os.set_inheritable(write_end, False)

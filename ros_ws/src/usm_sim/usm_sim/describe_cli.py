@@ -107,7 +107,11 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     for path, text in ((args.mjcf, to_mjcf), (args.urdf, to_urdf)):
         if path is not None:
-            path.write_text(text(desc))
+            try:
+                path.write_text(text(desc))
+            except OSError as exc:
+                print(f"describe.sh: {path}: cannot write: {exc.strerror}", file=sys.stderr)
+                return 2
             print(f"wrote {path}", file=sys.stderr if args.table else sys.stdout)
     if args.table:
         sys.stdout.write(markdown_tables(desc))
