@@ -257,6 +257,23 @@ def test_runner_refuses_before_starting_anything(what, argv, expected, tmp_path,
     assert not (tmp_path / "o").exists()
 
 
+AUDIT = ["goal at a sphere's centre", "start inside a sphere, at its centre",
+         "waypoint at x = 1e300", "initial position 1e200"]
+
+
+@pytest.mark.parametrize("what", AUDIT)
+def test_audit_scenarios_are_refused_by_the_runner_before_anything_starts(what, tmp_path,
+                                                                          capsys):
+    """The audit's cases (issue 16), as scenario files given to run_scenario.sh."""
+    from usm_guidance import run_scenario
+    _, base, edits, expected = next(c for c in SCENARIO_EDITS if c[0] == what)
+    path = tmp_path / "audit.yaml"
+    path.write_text(yaml.safe_dump(_edit(base, edits)))
+    assert run_scenario.main([str(path), "--out", str(tmp_path / "o")]) == 2
+    assert expected in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()
+
+
 # -- messages: paths to WLOS, goals to the CA planner, obstacle markers ------------------
 PATHS: list[tuple[str, list, str]] = [
     ("a path of one pose", [[0, 0, 0]], "a single waypoint is not a path"),

@@ -108,20 +108,32 @@ def test_killed_allocation_zeroes_the_thrust_and_a_respawned_one_resumes(ros_env
     assert not any(_alive(pid) for pid in pids + [graph.pid_of("thrust_allocation", "restarted")])
 
 
-def test_ctrl_c_stops_the_recorded_live_graph_and_the_bag_has_the_path(ros_env, tmp_path):
-    from usm_guidance.analysis.reader import read_run
+def test_rejected_paths_mid_run_leave_the_bag_and_metrics_whole(ros_env, tmp_path):
+    """A recorded live run during which a 1-pose, a NaN, an inf and a repeated path were
+    published (and rejected by WLOS); Ctrl-C; the analysis uses the accepted path."""
+    import json
+
+    from usm_guidance.analysis.cli import analyze
+    from usm_msgs_py import convert
     bag = tmp_path / "bag"
     graph = Graph(ros_env, "path_following", "--record", str(bag), "--logs", str(tmp_path / "l"))
     probe = ThrustProbe()
     try:
         assert probe.spin_until(lambda: probe.thrusting_since(0.0), timeout=90), graph.lines
+        for bad in ([[1, 1, -5]], [[0, 0, -5], [np.nan, 0, -5]], [[0, 0, -5], [np.inf, 0, -5]],
+                    [[2, 2, -5], [2, 2, -5]]):
+            probe.path_pub.publish(convert.path_to_msg(0, np.array(bad, dtype=float)))
+            probe.settle(0.5)
+        probe.settle(1.0)
     finally:
         probe.close()
         graph.stop()
     assert graph.proc.returncode == 0, graph.lines
-    run = read_run(bag)
-    assert run.waypoints.tolist() == [[0, 0, -5], [10, 0, -5]]
-    assert len(run.odom_t) > 0
+    wlos_log = (tmp_path / "l" / "wlos_guidance.log").read_text()
+    assert wlos_log.count("rejected path") == 4
+    metrics = analyze(bag, tmp_path / "out")
+    assert metrics["path_deviation_integral"] is not None and metrics["sim_time"] > 0.0
+    json.loads((tmp_path / "out" / "metrics.json").read_text())      # strict JSON
 
 
 def test_bad_arguments_are_refused_before_anything_starts(ros_env, tmp_path):

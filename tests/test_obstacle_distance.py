@@ -170,3 +170,109 @@ def test_no_obstacles():
     c = s.closest((0.0, 0.0, 0.0))
     assert math.isinf(c.distance) and c.obstacle_index == -1
     assert math.isinf(s.capsule_distance((0.0, 0.0, 0.0), (1.0, 0.0, 0.0), 0.1))
+
+
+# -- property-based: every query shape against every obstacle shape (issue 16) --------------
+import faulthandler                                    # noqa: E402
+
+from hypothesis import HealthCheck, given, settings    # noqa: E402
+from hypothesis import strategies as st                # noqa: E402
+
+QUERY_BOUND = 2.0     # s: a query that has not returned by then kills the test process
+
+
+def point_signed_distance(part: Primitive, p: np.ndarray) -> float:
+    """Reference signed distance of a point to a primitive, in closed form in its frame."""
+    c = np.asarray(part.position, float)
+    if part.type == "sphere":
+        return float(np.linalg.norm(p - c)) - part.radius
+    local = Rotation.from_euler("xyz", part.rpy).inv().apply(p - c)
+    if part.type == "box":
+        q = np.abs(local) - np.asarray(part.size) / 2.0
+        return float(np.linalg.norm(np.maximum(q, 0.0)) + min(max(q.max(), -np.inf), 0.0))
+    radial = math.hypot(local[0], local[1]) - part.radius
+    axial = abs(local[2]) - part.length / 2.0
+    outside = math.hypot(max(radial, 0.0), max(axial, 0.0))
+    return outside + min(max(radial, axial), 0.0)
+
+
+def _special_points(part: Primitive, rng_unit: np.ndarray) -> list[np.ndarray]:
+    """The centre, a point on the surface and one deep inside, for ``part``."""
+    c = np.asarray(part.position, float)
+    rot = Rotation.from_euler("xyz", part.rpy)
+    if part.type == "sphere":
+        return [c, c + part.radius * rng_unit, c + 0.5 * part.radius * rng_unit]
+    if part.type == "box":
+        half = np.asarray(part.size) / 2.0
+        face = half * np.sign(rng_unit + 1e-12) * (np.abs(rng_unit) == np.abs(rng_unit).max())
+        face = np.where(face == 0.0, half * rng_unit * 0.5, face)
+        return [c, c + rot.apply(face), c + rot.apply(0.5 * half * rng_unit)]
+    mantle = np.array([part.radius, 0.0, 0.25 * part.length * rng_unit[2]])
+    return [c, c + rot.apply(mantle), c + rot.apply(0.3 * mantle)]
+
+
+primitives = st.one_of(
+    st.builds(lambda p, r: Primitive("sphere", p, radius=r),
+              st.tuples(*[st.floats(-3, 3)] * 3), st.floats(0.05, 2.0)),
+    st.builds(lambda p, rpy, s: Primitive("box", p, rpy, size=s),
+              st.tuples(*[st.floats(-3, 3)] * 3), st.tuples(*[st.floats(-3.2, 3.2)] * 3),
+              st.tuples(*[st.floats(0.05, 3.0)] * 3)),
+    st.builds(lambda p, rpy, r, h: Primitive("cylinder", p, rpy, radius=r, length=h),
+              st.tuples(*[st.floats(-3, 3)] * 3), st.tuples(*[st.floats(-3.2, 3.2)] * 3),
+              st.floats(0.05, 2.0), st.floats(0.1, 4.0)))
+obstacles = st.one_of(st.builds(lambda p: Obstacle(parts=(p,)), primitives),
+                      st.builds(lambda ps: Obstacle(parts=tuple(ps), compound=True),
+                                st.lists(primitives, min_size=2, max_size=3)))
+units = st.tuples(*[st.floats(-1, 1)] * 3).map(np.array).filter(
+    lambda u: np.linalg.norm(u) > 0.1).map(lambda u: u / np.linalg.norm(u))
+
+
+def _query_point(obstacle: Obstacle, unit: np.ndarray, which: int, free: tuple) -> np.ndarray:
+    specials = [p for part in obstacle.parts for p in _special_points(part, unit)]
+    return np.array(free, float) if which >= len(specials) else specials[which]
+
+
+def _bounded(query):
+    """``query()`` with the process killed if it has not returned within QUERY_BOUND s
+    (faulthandler's watchdog is a C thread: it works while fcl holds the GIL)."""
+    faulthandler.dump_traceback_later(QUERY_BOUND, exit=True)
+    try:
+        return query()
+    finally:
+        faulthandler.cancel_dump_traceback_later()
+
+
+PROPERTY = settings(max_examples=300, deadline=None, derandomize=True,
+                    suppress_health_check=[HealthCheck.filter_too_much, HealthCheck.too_slow])
+
+
+@PROPERTY
+@given(obstacles, units, st.integers(0, 12), st.tuples(*[st.floats(-6, 6)] * 3))
+def test_point_distance_always_returns_and_agrees_with_closed_form(obstacle, unit, which, free):
+    p = _query_point(obstacle, unit, which, free)
+    c = _bounded(lambda: ObstacleSet([obstacle]).closest(p))
+    reference = [point_signed_distance(part, p) for part in obstacle.parts]
+    assert math.isfinite(c.distance) and np.all(np.isfinite(c.point_on_obstacle))
+    inside = [d for d in reference if d <= 0.0]
+    # a compound is the minimum over its parts (module docstring): inside a part,
+    # that part's depth; parts are not merged
+    assert c.distance == pytest.approx(min(reference), abs=CURVED_TOL)
+    assert (c.distance <= DIST_TOL) == bool(inside) or abs(min(reference)) < CURVED_TOL
+
+
+@PROPERTY
+@given(obstacles, units, st.integers(0, 12), st.integers(0, 12),
+       st.tuples(*[st.floats(-6, 6)] * 3), st.floats(0.01, 0.3))
+def test_capsule_distance_always_returns_and_agrees_with_sampling(obstacle, unit, i, j, free,
+                                                                   radius):
+    a = _query_point(obstacle, unit, i, free)
+    b = _query_point(obstacle, -unit, j, tuple(-x for x in free))
+    d = _bounded(lambda: ObstacleSet([obstacle]).capsule_distance(a, b, radius))
+    assert math.isfinite(d)
+    samples = np.linspace(0.0, 1.0, 401)[:, None] * (b - a) + a
+    reference = min(point_signed_distance(part, s) for part in obstacle.parts for s in samples)
+    step = float(np.linalg.norm(b - a)) / 400
+    if reference - radius > CURVED_TOL + step:          # apart: the distance itself
+        assert d == pytest.approx(reference - radius, abs=CURVED_TOL + step)
+    elif reference - radius < -(CURVED_TOL + step):     # overlapping: negative
+        assert d < 0.0
