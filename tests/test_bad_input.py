@@ -355,6 +355,35 @@ def test_obstacle_marker_is_refused_by_name(what, change, expected):
         obstacles_from_markers(_marker(**change))
 
 
+# -- commands to the simulator: (what, kind, names, values, velocities, expected) ----------
+COMMANDS: list[tuple[str, str, list[str], list[float], list[float], str]] = [
+    ("a thrust command of 1e300 N", "thrust", ["t0"], [1e300], [], "effort outside +-10000 N"),
+    ("a thrust command with NaN", "thrust", ["t0"], [math.nan], [], "non-finite effort"),
+    ("a thrust command naming an unknown thruster", "thrust", ["t9"], [1.0], [], "unknown names"),
+    ("a thrust command naming a thruster twice", "thrust", ["t0", "t0"], [1.0, 1.0], [],
+     "repeated names"),
+    ("a thrust command with 2 values for 1 name", "thrust", ["t0"], [1.0, 2.0], [],
+     "1 names but 2 effort values"),
+    ("a thrust command with no names", "thrust", [], [], [], "no names"),
+    ("a joint command of 100 rad", "joints", ["j0"], [100.0], [], "position outside +-6.28319 rad"),
+    ("a joint command at 1000 rad/s", "joints", ["j0"], [0.1], [1000.0],
+     "velocity outside +-10 rad/s"),
+    ("a joint command with inf", "joints", ["j0"], [math.inf], [], "non-finite position"),
+]
+
+
+@pytest.mark.parametrize("what,kind,names,values,velocities,expected", COMMANDS,
+                         ids=[c[0] for c in COMMANDS])
+def test_simulator_command_is_refused_by_name(what, kind, names, values, velocities, expected):
+    from usm_sim.commands import CommandError, CommandMerger
+    merger = CommandMerger(["t0", "t1"] if kind == "thrust" else ["j0", "j1"], "/usm/cmd")
+    with pytest.raises(CommandError, match=re.escape(expected)):
+        if kind == "thrust":
+            merger.thrust(np.zeros(2), names, values)
+        else:
+            merger.joints(np.zeros(2), np.zeros(2), names, values, velocities)
+
+
 # -- the scripts: (what, script, args, expected in the output) ----------------------------
 SCRIPTS: list[tuple[str, str, list[str], str]] = [
     ("send_goal.sh without arguments", "send_goal.sh", [], "required: x, y, z"),
@@ -396,6 +425,7 @@ SCRIPTS: list[tuple[str, str, list[str], str]] = [
     ("graph.sh with an unknown scenario", "graph.sh", ["path_following", "--scenario", "nosuch"],
      "not a shipped scenario"),
     ("sim.sh with an unknown option", "sim.sh", ["--fast"], "unknown option --fast"),
+    ("status.sh --count -1", "status.sh", ["--count", "-1"], "must be >= 0"),
     ("reproduce.sh with an unknown argument", "reproduce.sh", ["--fast"], "unknown argument --fast"),
     ("reproduce_ca.sh with an unknown argument", "reproduce_ca.sh", ["--fast"],
      "unknown argument --fast"),
@@ -457,6 +487,7 @@ def catalogue() -> list[Case]:
     cases += [Case("/usm/path to WLOS", what, expected) for what, _, expected in PATHS]
     cases += [Case("/usm/goal to the CA planner", what, expected) for what, _, expected in GOALS]
     cases += [Case("/usm/obstacles", what, expected) for what, _, expected in MARKERS]
+    cases += [Case("commands to usm_sim", what, expected) for what, *_, expected in COMMANDS]
     cases += [Case("scripts", what, expected) for what, _, _, expected in SCRIPTS]
     cases += [Case("analyze.sh", what, expected) for what, expected in BAGS]
     return cases

@@ -179,17 +179,20 @@ def test_single_obstacle_reaches_goal_without_contacts(ros_env, tmp_path):
     assert "goal accepted: [12.0, 0.0, -5.0]" in log
 
 
-def test_goal_inside_obstacle_is_rejected_and_robot_stays_put(ros_env, tmp_path):
+def test_goal_too_close_is_rejected_and_robot_stays_put(ros_env, tmp_path):
+    """A goal 0.2 m from the cylinder, closer than R_o = 1 m: the loader takes it (the runner
+    refuses one inside an obstacle before start), the CA planner refuses it."""
     from usm_guidance.analysis.reader import read_run
     spec = yaml.safe_load((scenarios_dir() / "single_obstacle_all_caps.yaml").read_text())
-    spec.update(name="goal_inside_obstacle", duration=4.0, goal=[6.1, 0.3, -5.0])
+    spec.update(name="goal_too_close", duration=4.0, goal=[6.1, 1.0, -5.0])
     spec["stop"] = {"goal_tolerance": 0.2}
-    scenario = tmp_path / "goal_inside_obstacle.yaml"
+    scenario = tmp_path / "goal_too_close.yaml"
     scenario.write_text(yaml.safe_dump(spec))
     m = run_scenario(ros_env, scenario, tmp_path / "run")
     assert m["time_to_goal"] is None and m["contacts"] == 0
     log = (tmp_path / "run" / "ca_planner.log").read_text()
-    assert "goal rejected" in log and "inside obstacle 0" in log and "no goal: holding still" in log
+    assert "goal rejected" in log and "closer than R_o" in log and "no goal: holding still" in log
+    assert m["final_distance_to_goal"] is None      # no accepted goal: no reference
     run = read_run(tmp_path / "run" / "bag")
     assert run.odom_t[-1] >= 3.5                            # the run went on for its duration
     drift = np.linalg.norm(run.base_position - run.base_position[0], axis=1).max()

@@ -14,7 +14,7 @@ import time
 import numpy as np
 import pytest
 
-from conftest import VENV_BIN, InProcessProbe
+from conftest import REPO, VENV_BIN, InProcessProbe
 
 pytestmark = pytest.mark.integration
 
@@ -120,6 +120,13 @@ def test_rejected_paths_mid_run_leave_the_bag_and_metrics_whole(ros_env, tmp_pat
     probe = ThrustProbe()
     try:
         assert probe.spin_until(lambda: probe.thrusting_since(0.0), timeout=90), graph.lines
+        watched = subprocess.run([str(REPO / "scripts" / "status.sh"), "wlos_guidance", "--count",
+                                  "2", "--timeout", "30"], env=ros_env, capture_output=True,
+                                 text=True, timeout=60)
+        assert watched.returncode == 0, watched.stderr
+        lines = watched.stdout.splitlines()
+        assert len(lines) == 2 and all(" wlos_guidance " in line for line in lines)
+        assert "active_segment=0" in lines[0]
         for bad in ([[1, 1, -5]], [[0, 0, -5], [np.nan, 0, -5]], [[0, 0, -5], [np.inf, 0, -5]],
                     [[2, 2, -5], [2, 2, -5]]):
             probe.path_pub.publish(convert.path_to_msg(0, np.array(bad, dtype=float)))

@@ -160,8 +160,13 @@ def test_capsule_distance():
     assert s.capsule_distance((4.0, 0.0, 0.0), (2.0, 0.0, 0.0), 0.2) == pytest.approx(0.8, abs=1e-4)
     # a degenerate segment is a ball
     assert s.capsule_distance((3.0, 0.0, 0.0), (3.0, 0.0, 0.0), 0.5) == pytest.approx(1.5, abs=1e-4)
-    # through the box: signed, minus the depth to push it out (the shortest way out is along y: 2 + r)
-    assert s.capsule_distance((-3.0, 0.0, 0.0), (3.0, 0.0, 0.0), 0.1) == pytest.approx(-2.1, abs=1e-4)
+    # through the box: signed, minus (the depth of the deepest axis point + r): the
+    # centre is 1 m from the x faces
+    assert s.capsule_distance((-3.0, 0.0, 0.0), (3.0, 0.0, 0.0), 0.1) == pytest.approx(-1.1, abs=1e-9)
+    # several capsules at once, each with its own radius, give the same answers
+    many = s.capsules_closest(np.array([[0.0, 0.0, 5.0], [4.0, 0.0, 0.0]]),
+                              np.array([[0.0, 0.0, 6.0], [2.0, 0.0, 0.0]]), np.array([0.1, 0.2]))
+    assert [c.distance for c in many] == pytest.approx([1.9, 0.8], abs=1e-9)
 
 
 def test_no_obstacles():
@@ -175,7 +180,7 @@ def test_no_obstacles():
 # -- property-based: every query shape against every obstacle shape (issue 16) --------------
 import faulthandler                                    # noqa: E402
 
-from hypothesis import HealthCheck, given, settings    # noqa: E402
+from hypothesis import HealthCheck, assume, given, settings    # noqa: E402
 from hypothesis import strategies as st                # noqa: E402
 
 QUERY_BOUND = 2.0     # s: a query that has not returned by then kills the test process
@@ -276,3 +281,32 @@ def test_capsule_distance_always_returns_and_agrees_with_sampling(obstacle, unit
         assert d == pytest.approx(reference - radius, abs=CURVED_TOL + step)
     elif reference - radius < -(CURVED_TOL + step):     # overlapping: negative
         assert d < 0.0
+
+
+def _fcl_object(part: Primitive):
+    import fcl
+    geometry = {"sphere": lambda: fcl.Sphere(part.radius), "box": lambda: fcl.Box(*part.size),
+                "cylinder": lambda: fcl.Cylinder(part.radius, part.length)}[part.type]()
+    rotation = Rotation.from_euler("xyz", part.rpy).as_matrix()
+    return fcl.CollisionObject(geometry, fcl.Transform(rotation, np.asarray(part.position, float)))
+
+
+@settings(max_examples=200, deadline=None, derandomize=True)
+@given(primitives, st.tuples(*[st.floats(-6, 6)] * 3), st.tuples(*[st.floats(-6, 6)] * 3),
+       st.floats(0.01, 0.3))
+def test_closed_forms_agree_with_fcl_where_the_shapes_are_apart(part, p, q, radius):
+    """python-fcl as the outside reference, on separated shapes only: there it runs GJK,
+    which terminates; its EPA (penetration) is what hangs at a centre."""
+    import fcl
+    p, q = np.array(p), np.array(q)
+    capsule = ObstacleSet([Obstacle(parts=(part,))]).capsule_distance(p, q, radius)
+    assume(capsule > 0.2)
+    axis = q - p
+    length = float(np.linalg.norm(axis))
+    assume(length > 1e-3)
+    turn, _ = Rotation.align_vectors([axis / length], [[0.0, 0.0, 1.0]])
+    query = fcl.CollisionObject(fcl.Capsule(radius, length),
+                                fcl.Transform(turn.as_matrix(), 0.5 * (p + q)))
+    reference = _bounded(lambda: fcl.distance(_fcl_object(part), query, fcl.DistanceRequest(),
+                                              fcl.DistanceResult()))
+    assert capsule == pytest.approx(reference, abs=CURVED_TOL)

@@ -19,6 +19,7 @@ setup(
         "console_scripts": [
             "usm_recorder = usm_msgs_py.recorder_node:main",
             "usm_replay = usm_msgs_py.replay_node:main",
+            "usm_status = usm_msgs_py.status_cli:main",
         ],
     },
 )

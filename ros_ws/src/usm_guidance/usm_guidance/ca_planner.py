@@ -18,7 +18,7 @@ and the directional task, form the front problem over [base twist, front
 joints]; CA tasks of CAPs behind the base form the rear problem over the rear
 joints only, given the base twist of the front solution.
 
-CA task details.  p_o is recomputed every tick from python-fcl
+CA task details.  p_o is recomputed every tick in closed form
 (:mod:`usm_guidance.obstacle_distance`) and held fixed within the tick, so
 the task Jacobian is J_n = n^T J_pos with n = (p_CAP - p_o)/||p_CAP - p_o||
 (eq. 4.18 with the chain rule's sign; see

@@ -1,4 +1,4 @@
-"""Distances from points and link capsules to the obstacles, with python-fcl.
+"""Distances from points and link capsules to the obstacles, in closed form.
 
 The collision-avoidance tasks of section 4.2 (eqs. 4.16-4.18) need, for each
 collision avoidance point (CAP) p_CAP, the closest point p_o on the surface of
@@ -10,36 +10,41 @@ Everything here is in the ``world`` frame (z up).  Obstacles come from
 :class:`usm_msgs_py.scenario.Obstacle`: a cylinder's axis is its own z axis
 (rotated by ``rpy``, extrinsic x-y-z as in ``usm_msgs_py.convert``), a box has
 full edge lengths ``size``, a sphere a radius; a compound obstacle is several
-parts and its distance is the minimum over its parts.
+parts and its distance is the minimum over its parts (parts are not merged:
+inside one part, the result is that part's depth).
 
-How fcl is used, and why (python-fcl 0.7, fcl 0.7):
+**Points: the signed distance function (SDF) of each primitive, in closed form,**
+in the primitive's own frame (q = R^T (p - c)):
 
-* A point is queried as a tiny sphere of radius :data:`PROBE_RADIUS` and the
-  radius is added back.  With a zero-radius sphere fcl's GJK returns wrong
-  answers for boxes and cylinder caps (e.g. distance 2.449 instead of 2.0 to a
-  2 m cube from 3 m on its face normal, the nearest point reported at a
-  corner); with a ball of 1 mm it is exact.  The nearest point on the obstacle
-  is the same for a ball as for its centre, so nothing else changes.
-* ``DistanceRequest(enable_signed_distance=True, enable_nearest_points=True)``:
-  when the shapes are apart fcl returns the distance and the nearest points
-  in world coordinates; when they overlap it returns minus the penetration
-  depth (EPA) and, as ``nearest_points[0]``, the point of the obstacle's
-  surface where the probe must leave it.  For a point inside an obstacle the
-  signed distance is therefore minus the distance to the closest surface point
-  (checked against analytic answers in tests/test_obstacle_distance.py), and
-  ``point_on_obstacle`` is that surface point.  Exactly on the surface the
-  distance is 0 (to about 1e-6 m, GJK's tolerance).
-* fcl's GJK/EPA has a tolerance: distances are accurate to about 1e-5 m,
-  nearest points on flat faces, edges and corners to 1e-4 m, and on curved
-  surfaces (sphere, cylinder mantle) to about 1e-3 m tangentially, which
-  changes the distance only to second order.
-* Spheres are not given to fcl: a query ball centred exactly on a sphere's
-  centre makes ``fcl.distance`` spin forever (GJK on two concentric spheres).
-  A sphere's distance has a closed form anyway: with q the point of the query
-  segment (a point is a segment of length 0) closest to the centre c,
-  sigma = |q - c| - R - r and the surface point c + R (q - c) / |q - c|; at
-  q = c exactly (no direction) the surface point is taken straight above
-  the centre, c + R e_z.
+* sphere of radius R: sigma = |q| - R, surface point R q / |q|;
+* box of half edges h: outside, sigma = |q - clamp(q, -h, h)| and the surface
+  point is the clamp; inside, sigma = -min_i (h_i - |q_i|), the point moved to
+  the nearest face;
+* cylinder of radius R and half length H, with rho = |(q_x, q_y)|:
+  d_r = rho - R, d_z = |q_z| - H; outside, sigma = |(max(d_r, 0), max(d_z, 0))|,
+  surface point rho clamped to R and q_z to +-H; inside, sigma = max(d_r, d_z),
+  the point moved to the mantle or to the nearer end face.
+
+Where the direction is undefined (at a sphere's centre, on a cylinder's axis,
+at equal distance to two faces) the surface point is a fixed choice (local +z
+for a sphere, local +x for a cylinder, the first face in x, y, z order for a
+box); the distance is the same for every choice. sigma > 0 apart, 0 on the
+surface, < 0 inside (minus the depth to the nearest surface point).
+
+**Capsules (segment a-b swept by r): sigma = min_t SDF(a + t (b - a)) - r,** t in
+[0, 1], per primitive. The SDF of a convex set is a convex function, so along
+the segment it has one minimum (or a flat valley): the segment is sampled at 33
+points, and the bracket around the best sample, which holds the minimum, is
+resampled 7 times at 33 points (a factor 16 narrower each time), to 1e-10 of the
+segment length. Apart, this is the exact capsule-obstacle distance; overlapping,
+it is the depth of the deepest point of the axis plus r, negative.
+
+Why not FCL: python-fcl's GJK/EPA (0.7) never returns for some queries at a
+primitive's centre (a ball at a sphere's centre; a probe at a cylinder's centre
+after other queries), and ignores signals while it spins. These closed forms
+cost a bounded number of numpy operations, and ``tests/test_obstacle_distance.py``
+checks them against analytic answers and throws random points and capsules at
+the centre, the surface and deep inside of every shape (hypothesis).
 """
 from __future__ import annotations
 
@@ -47,16 +52,13 @@ import math
 from dataclasses import dataclass
 from typing import Sequence
 
-import fcl
 import numpy as np
 from scipy.spatial.transform import Rotation
 
 from usm_msgs_py.scenario import Obstacle, Primitive
 
-PROBE_RADIUS = 1e-3
-"""m, radius of the ball used to query a point (see the module docstring)."""
-
-_REQUEST = dict(enable_nearest_points=True, enable_signed_distance=True)
+_SAMPLES = 33         # samples along a capsule's segment per pass
+_PASSES = 7           # refining passes: the bracket narrows by (_SAMPLES - 1) / 2 each
 
 
 @dataclass(frozen=True)
@@ -76,104 +78,161 @@ class ClosestPoint:
 NO_OBSTACLE = ClosestPoint(math.inf, np.full(3, math.nan), -1)
 
 
-def primitive_object(part: Primitive) -> fcl.CollisionObject:
-    """The fcl collision object of one primitive, placed in ``world``."""
-    if part.type == "cylinder":
-        geometry = fcl.Cylinder(part.radius, part.length)
-    elif part.type == "box":
-        geometry = fcl.Box(*part.size)
-    elif part.type == "sphere":
-        geometry = fcl.Sphere(part.radius)
-    else:
-        raise ValueError(f"unknown primitive type {part.type!r}")
-    rotation = Rotation.from_euler("xyz", part.rpy).as_matrix()
-    return fcl.CollisionObject(geometry, fcl.Transform(rotation, np.asarray(part.position, float)))
+@dataclass(frozen=True)
+class _Shapes:
+    """All primitives of one kind, as arrays: centres (P, 3), rotations (P, 3, 3; columns
+    the local axes in world), sizes (P, k: sphere R; box half edges; cylinder R, H) and
+    the obstacle each belongs to (P,)."""
+    kind: str
+    centres: np.ndarray
+    rotations: np.ndarray
+    sizes: np.ndarray
+    obstacle: np.ndarray
+
+    @classmethod
+    def of(cls, kind: str, parts: list[tuple[int, Primitive]]) -> _Shapes:
+        def size(part: Primitive) -> list[float]:
+            if kind == "sphere":
+                return [part.radius]
+            if kind == "box":
+                return [s / 2.0 for s in part.size]
+            return [part.radius, part.length / 2.0]
+        return cls(kind, np.array([p.position for _, p in parts], float).reshape(-1, 3),
+                   Rotation.from_euler("xyz", [p.rpy for _, p in parts]).as_matrix().reshape(-1, 3, 3),
+                   np.array([size(p) for _, p in parts], float),
+                   np.array([i for i, _ in parts], int))
+
+    def sdf(self, points: np.ndarray, shape: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Signed distances (K, N) of ``points`` (K, N, 3, world) to the shapes of index
+        ``shape`` (K,), and the surface points (K, N, 3)."""
+        c, rot, size = self.centres[shape], self.rotations[shape], self.sizes[shape]
+        q = np.matmul(points - c[:, None, :], rot)                     # local coordinates
+        if self.kind == "sphere":
+            d, local = _sphere_sdf(q, size[:, None, 0])
+        elif self.kind == "box":
+            d, local = _box_sdf(q, size[:, None, :])
+        else:
+            d, local = _cylinder_sdf(q, size[:, None, 0], size[:, None, 1])
+        return d, np.matmul(local, rot.transpose(0, 2, 1)) + c[:, None, :]
+
+    def distance(self, points: np.ndarray, shape: np.ndarray) -> np.ndarray:
+        """The signed distances of :meth:`sdf` alone (cheaper: no surface points)."""
+        c, size = self.centres[shape], self.sizes[shape]
+        q = np.matmul(points - c[:, None, :], self.rotations[shape])
+        if self.kind == "sphere":
+            return np.linalg.norm(q, axis=-1) - size[:, None, 0]
+        if self.kind == "box":
+            excess = np.abs(q) - size[:, None, :]
+            return (np.linalg.norm(np.maximum(excess, 0.0), axis=-1)
+                    + np.minimum(excess.max(axis=-1), 0.0))
+        d_r = np.hypot(q[..., 0], q[..., 1]) - size[:, None, 0]
+        d_z = np.abs(q[..., 2]) - size[:, None, 1]
+        return (np.hypot(np.maximum(d_r, 0.0), np.maximum(d_z, 0.0))
+                + np.minimum(np.maximum(d_r, d_z), 0.0))
 
 
-def _capsule_object(a: np.ndarray, b: np.ndarray, radius: float) -> fcl.CollisionObject:
-    """Segment a-b swept by ``radius`` (a sphere when a == b); fcl's capsule axis is its z."""
-    axis = b - a
-    length = float(np.linalg.norm(axis))
-    centre = 0.5 * (a + b)
-    if length < 1e-9:
-        return fcl.CollisionObject(fcl.Sphere(radius), fcl.Transform(centre))
-    rotation, _ = Rotation.align_vectors([axis / length], [[0.0, 0.0, 1.0]])
-    return fcl.CollisionObject(fcl.Capsule(radius, length),
-                               fcl.Transform(rotation.as_matrix(), centre))
+def _sphere_sdf(q: np.ndarray, radius: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    norm = np.linalg.norm(q, axis=-1)
+    unit = np.where(norm[..., None] > 0.0, q / np.where(norm > 0.0, norm, 1.0)[..., None],
+                    [0.0, 0.0, 1.0])
+    return norm - radius, radius[..., None] * unit
 
 
-def sphere_closest(centre: np.ndarray, radius: float, a: np.ndarray, b: np.ndarray,
-                   query_radius: float) -> tuple[float, np.ndarray]:
-    """Signed distance and surface point of a sphere to the segment a-b swept by
-    ``query_radius`` (closed form; module docstring)."""
-    ab = b - a
-    length2 = float(ab @ ab)
-    t = 0.0 if length2 == 0.0 else min(max(float((centre - a) @ ab) / length2, 0.0), 1.0)
-    offset = a + t * ab - centre
-    norm = float(np.linalg.norm(offset))
-    direction = offset / norm if norm > 0.0 else np.array([0.0, 0.0, 1.0])
-    return norm - radius - query_radius, centre + radius * direction
+def _box_sdf(q: np.ndarray, h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    clamped = np.clip(q, -h, h)
+    outside = np.linalg.norm(q - clamped, axis=-1)
+    gaps = h - np.abs(q)                                    # >= 0 on every axis inside
+    face = np.argmin(gaps, axis=-1)[..., None]
+    to_face = q.copy()
+    h_face = np.take_along_axis(np.broadcast_to(h, q.shape), face, axis=-1)
+    np.put_along_axis(to_face, face, np.where(np.take_along_axis(q, face, -1) < 0.0,
+                                              -h_face, h_face), axis=-1)
+    inside = np.all(gaps >= 0.0, axis=-1)
+    d = np.where(inside, -np.take_along_axis(gaps, face, -1)[..., 0], outside)
+    return d, np.where(inside[..., None], to_face, clamped)
+
+
+def _cylinder_sdf(q: np.ndarray, radius: np.ndarray, half: np.ndarray
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    rho = np.hypot(q[..., 0], q[..., 1])
+    radial = np.where(rho[..., None] > 0.0,
+                      q[..., :2] / np.where(rho > 0.0, rho, 1.0)[..., None], [1.0, 0.0])
+    d_r, d_z = rho - radius, np.abs(q[..., 2]) - half
+    inside = (d_r <= 0.0) & (d_z <= 0.0)
+    d = np.where(inside, np.maximum(d_r, d_z),
+                 np.hypot(np.maximum(d_r, 0.0), np.maximum(d_z, 0.0)))
+    # outside: rho clamped to the radius and z to the ends; inside: the nearer of
+    # the mantle (same z) and the end face (same x, y)
+    on_mantle = (d_r > 0.0) | (inside & (d_r >= d_z))
+    xy = np.where(on_mantle[..., None], radius[..., None] * radial, q[..., :2])
+    z = np.where(inside & ~on_mantle, np.where(q[..., 2] < 0.0, -half, half),
+                 np.clip(q[..., 2], -half, half))
+    return d, np.concatenate([xy, z[..., None]], axis=-1)
 
 
 class ObstacleSet:
-    """The obstacles of a scenario, for distance queries in ``world``: spheres in
-    closed form, the other primitives as fcl objects."""
+    """The obstacles of a scenario, for distance queries in ``world`` (module docstring)."""
 
     def __init__(self, obstacles: Sequence[Obstacle]):
         self.obstacles: tuple[Obstacle, ...] = tuple(obstacles)
-        self._parts: list[tuple[int, Primitive, fcl.CollisionObject | None]] = [
-            (i, part, None if part.type == "sphere" else primitive_object(part))
-            for i, obstacle in enumerate(self.obstacles) for part in obstacle.parts]
+        parts = [(i, part) for i, obstacle in enumerate(self.obstacles) for part in obstacle.parts]
+        for _, part in parts:
+            if part.type not in ("sphere", "box", "cylinder"):
+                raise ValueError(f"unknown primitive type {part.type!r}")
+        self._order = [k for k, _ in sorted(enumerate(parts), key=lambda e: e[1][1].type)]
+        self._shapes = [_Shapes.of(kind, [p for p in parts if p[1].type == kind])
+                        for kind in ("box", "cylinder", "sphere")
+                        if any(p[1].type == kind for p in parts)]
 
     def __len__(self) -> int:
         return len(self.obstacles)
-
-    def _per_part(self, query: fcl.CollisionObject, inflation: float,
-                  segment: tuple[np.ndarray, np.ndarray, float]) -> list[ClosestPoint]:
-        """Per primitive: fcl against ``query`` (plus ``inflation``), or for a sphere the
-        closed form against ``segment`` = (a, b, radius), the same shape."""
-        out = []
-        for index, part, obj in self._parts:
-            if obj is None:
-                d, point = sphere_closest(np.asarray(part.position, float), part.radius, *segment)
-                out.append(ClosestPoint(float(d), point, index))
-                continue
-            result = fcl.DistanceResult()
-            d = fcl.distance(obj, query, fcl.DistanceRequest(**_REQUEST), result) + inflation
-            out.append(ClosestPoint(float(d), np.array(result.nearest_points[0], float), index))
-        return out
-
-    def _closest_to(self, query: fcl.CollisionObject, inflation: float,
-                    segment: tuple[np.ndarray, np.ndarray, float]) -> ClosestPoint:
-        return min(self._per_part(query, inflation, segment), key=lambda c: c.distance,
-                   default=NO_OBSTACLE)
-
-    def closest(self, point: Sequence[float]) -> ClosestPoint:
-        """Closest obstacle surface point to ``point`` (world) and the signed distance.
-
-        For a compound obstacle the minimum over its parts.  Note that for a
-        point inside one part of a compound but outside another the result is
-        the (negative) distance to the part containing it: parts are not merged
-        into one solid.
-        """
-        p = np.asarray(point, float)
-        probe = fcl.CollisionObject(fcl.Sphere(PROBE_RADIUS), fcl.Transform(p))
-        return self._closest_to(probe, PROBE_RADIUS, (p, p, 0.0))
 
     def closest_parts(self, point: Sequence[float]) -> list[ClosestPoint]:
         """Closest surface point of every primitive (parts of compounds one by one), in order.
 
         ``obstacle_index`` names the obstacle each part belongs to.
         """
-        p = np.asarray(point, float)
-        return self._per_part(fcl.CollisionObject(fcl.Sphere(PROBE_RADIUS), fcl.Transform(p)),
-                              PROBE_RADIUS, (p, p, 0.0))
+        p = np.asarray(point, float).reshape(1, 1, 3)
+        found = []
+        for shapes in self._shapes:
+            index = np.arange(len(shapes.obstacle))
+            d, surface = shapes.sdf(np.broadcast_to(p, (len(index), 1, 3)), index)
+            found += [ClosestPoint(float(d[j, 0]), surface[j, 0], int(shapes.obstacle[j]))
+                      for j in index]
+        out: list[ClosestPoint] = [NO_OBSTACLE] * len(found)
+        for position, k in enumerate(self._order):        # back to the order of the parts
+            out[k] = found[position]
+        return out
+
+    def closest(self, point: Sequence[float]) -> ClosestPoint:
+        """Closest obstacle surface point to ``point`` (world) and the signed distance;
+        for a compound obstacle the minimum over its parts."""
+        return min(self.closest_parts(point), key=lambda c: c.distance, default=NO_OBSTACLE)
+
+    def capsules_closest(self, a: np.ndarray, b: np.ndarray,
+                         radius: float | np.ndarray) -> list[ClosestPoint]:
+        """For each capsule a[k]-b[k] (M x 3 arrays, world) swept by ``radius`` (one, or
+        one per capsule), the closest obstacle point and the signed distance (module
+        docstring)."""
+        a, b = np.atleast_2d(np.asarray(a, float)), np.atleast_2d(np.asarray(b, float))
+        r = np.broadcast_to(np.asarray(radius, float), (len(a),))
+        best = [NO_OBSTACLE] * len(a)
+        for shapes in self._shapes:
+            # every (capsule, shape) pair of this kind, searched together
+            seg, shape = np.divmod(np.arange(len(a) * len(shapes.obstacle)), len(shapes.obstacle))
+            d, surface = _segment_minimum(shapes, shape, a[seg], b[seg])
+            for k in range(len(seg)):
+                row = seg[k]
+                if d[k] - r[row] < best[row].distance:
+                    best[row] = ClosestPoint(float(d[k] - r[row]), surface[k],
+                                             int(shapes.obstacle[shape[k]]))
+        return best
 
     def capsule_closest(self, a: Sequence[float], b: Sequence[float],
                         radius: float) -> ClosestPoint:
         """Closest obstacle point to the capsule of segment a-b swept by ``radius`` (world)."""
-        a, b = np.asarray(a, float), np.asarray(b, float)
-        return self._closest_to(_capsule_object(a, b, radius), 0.0, (a, b, float(radius)))
+        return self.capsules_closest(np.asarray(a, float)[None], np.asarray(b, float)[None],
+                                     radius)[0]
 
     def capsule_distance(self, a: Sequence[float], b: Sequence[float], radius: float) -> float:
         """Signed distance (m) from the capsule a-b of ``radius`` to the nearest obstacle.
@@ -182,3 +241,22 @@ class ObstacleSet:
         joint, with the body radius; inf with no obstacles.
         """
         return self.capsule_closest(a, b, radius).distance
+
+
+def _segment_minimum(shapes: _Shapes, shape: np.ndarray, a: np.ndarray, b: np.ndarray
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """min over t in [0, 1] of the SDF of shape[k] at a[k] + t (b[k] - a[k]), for K pairs at
+    once: the minima (K,) and their surface points (K, 3). Bracketing search (module
+    docstring)."""
+    k, n = len(a), _SAMPLES
+    lo, hi = np.zeros(k), np.ones(k)
+    rows = np.arange(k)
+    grid = np.linspace(0.0, 1.0, n)
+    for _ in range(_PASSES + 1):
+        t = lo[:, None] + (hi - lo)[:, None] * grid                            # K x n
+        d = shapes.distance(a[:, None, :] + t[..., None] * (b - a)[:, None, :], shape)
+        best = t[rows, np.argmin(d, axis=1)]
+        step = (hi - lo) / (n - 1)
+        lo, hi = np.maximum(best - step, 0.0), np.minimum(best + step, 1.0)
+    d, surface = shapes.sdf((a + best[:, None] * (b - a))[:, None, :], shape)
+    return d[:, 0], surface[:, 0]

@@ -74,7 +74,7 @@ from typing import Any, Callable, TextIO
 import numpy as np
 import yaml
 
-from usm_msgs_py.contract import PUBLISHED_BY, STATUS
+from usm_msgs_py.contract import ON_ACCEPTANCE, PUBLISHED_BY, STATUS
 from usm_msgs_py.lockstep import StampMatcher
 from usm_msgs_py.recorder_node import DEFAULT_TOPICS, recording_qos
 from usm_msgs_py.ros_domain import claim_domain, isolated_environment
@@ -646,11 +646,13 @@ def recorder_missing(report: RecorderReport | None, started: list[str],
     """What the recorder has not recorded yet of the ``started`` nodes' publishers
     (their PUBLISHED_BY rows, where recorded): on /usm/status a status naming each
     node, on every other topic (which has one started publisher: tested) a
-    message; and the runner's own ``latched`` path or goal. Empty: all there."""
+    message, except ``contract.ON_ACCEPTANCE``; and the runner's own ``latched``
+    path or goal. Empty: all there."""
     if report is None:
         return ["the recorder's status"]
     missing = []
-    for topic in sorted({t for name in started for t in PUBLISHED_BY[name]} | {latched}):
+    published = {t for name in started for t in PUBLISHED_BY[name]} - set(ON_ACCEPTANCE)
+    for topic in sorted(published | {latched}):
         if topic not in report.messages:
             continue                                    # not recorded
         if topic == STATUS:

@@ -24,6 +24,7 @@ from sensor_msgs.msg import JointState
 from usm_msgs_py import contract
 from usm_msgs_py.convert import (finite, joint_state_ordered, odometry_from_msg, twist_from_msg,
                                  wrench_stamped_to_msg)
+from usm_msgs_py.limits import MAX_ANGULAR_RATE, MAX_SPEED
 from usm_msgs_py.node_tools import declare, run_node
 
 from .added_mass import AddedMassModel
@@ -87,6 +88,9 @@ class DynamicControllerNode(LockstepNode):
             v_ref = twist_from_msg(msgs["cmd_vel"].twist)
             if not finite(v_ref):
                 raise InputError("cmd_vel: non-finite twist")
+            if np.any(np.abs(v_ref[:3]) > MAX_SPEED) or np.any(np.abs(v_ref[3:]) > MAX_ANGULAR_RATE):
+                raise InputError(f"cmd_vel: beyond +-{MAX_SPEED:g} m/s or "
+                                 f"+-{MAX_ANGULAR_RATE:g} rad/s: {v_ref.tolist()}")
             v = update_model(self.kin, msgs["odom"], msgs["joint_states"])
             M = self.kin.base_inertia()
             if self.use_added_mass:

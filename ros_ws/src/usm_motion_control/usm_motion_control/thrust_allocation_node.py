@@ -24,6 +24,7 @@ from sensor_msgs.msg import JointState
 
 from usm_msgs_py import contract
 from usm_msgs_py.convert import finite, joint_state_ordered, joint_state_to_msg, wrench_from_msg
+from usm_msgs_py.limits import MAX_FORCE
 from usm_msgs_py.node_tools import declare, run_node
 
 from .allocation import Allocation, box_allocation, damped_pinv_allocation
@@ -69,6 +70,8 @@ class ThrustAllocationNode(LockstepNode):
             tau = wrench_from_msg(msgs["wrench_cmd"].wrench)
             if not finite(tau):
                 raise InputError("wrench_cmd: non-finite wrench")
+            if np.any(np.abs(tau) > MAX_FORCE):
+                raise InputError(f"wrench_cmd: beyond +-{MAX_FORCE:g} N (N m): {tau.tolist()}")
             q = joint_state_ordered(msgs["joint_states"], self.kin.joint_names)
             position, quat = np.zeros(3), np.array([0.0, 0.0, 0.0, 1.0])   # T(q) is in base axes
             self.kin.update(position, quat, q)

@@ -48,6 +48,9 @@ PATH = "/usm/path"
 GOAL = "/usm/goal"
 PATH_ACTIVE = "/usm/path_active"
 GOAL_ACTIVE = "/usm/goal_active"
+# published only when a path or goal is accepted (latched): a start-up gate must not wait
+# for them, since the path or goal sent may be refused
+ON_ACCEPTANCE = (PATH_ACTIVE, GOAL_ACTIVE)
 LOS = "/usm/los"
 CMD_VEL = "/usm/cmd_vel"
 JOINT_CMD = "/usm/joint_cmd"

@@ -17,6 +17,8 @@ MAX_SPEED = 5.0              # m/s, path speed and water current (tidal streams 
 MAX_OBSTACLE_SIZE = 1.0e3    # m, an obstacle's radius, length or box edge
 MAX_ANGLE = 2.0 * math.pi    # rad, |roll|, |pitch|, |yaw| and |joint angle| as written
 MAX_DURATION = 1.0e5         # s of simulated time in one run (about 28 h)
+MAX_ANGULAR_RATE = 10.0      # rad/s, a base or joint rate reference (the USM turns at < 1 rad/s)
+MAX_FORCE = 1.0e4            # N or N m, a thrust, wrench force or torque command
 
 
 def out_of_bound(value: float, bound: float, unit: str) -> str | None:

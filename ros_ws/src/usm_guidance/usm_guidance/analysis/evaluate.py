@@ -6,7 +6,7 @@ computed offline from the recorded ``/robot_description`` with
 ``/usm/odom`` and the joint angles of ``/usm/joint_states`` (the sample with
 the same stamp, in lockstep every odometry stamp has one; otherwise the
 nearest). Obstacle distances use :class:`usm_guidance.obstacle_distance.ObstacleSet`
-(python-fcl). See :mod:`.metrics` for the definitions.
+(closed forms). See :mod:`.metrics` for the definitions.
 """
 from __future__ import annotations
 
@@ -138,6 +138,7 @@ def evaluate(run: RunData, band: float = CONVERGENCE_BAND,
         caps = {name: np.zeros((len(t), 3)) for name in kin.cap_names}
         dists = {name: np.zeros(len(t)) for name in kin.cap_names}
         body = np.full(len(t), np.inf)
+        radii = np.array([c.radius for c in capsules])
         for k in range(len(t)):
             kin.update(run.base_position[k], run.base_quat[k], q[k])
             ee[k] = kin.position("end_effector")
@@ -145,11 +146,11 @@ def evaluate(run: RunData, band: float = CONVERGENCE_BAND,
                 caps[name][k] = kin.position(name)
                 if obstacles is not None:
                     dists[name][k] = obstacles.closest(caps[name][k]).distance
-            if obstacles is not None:
-                for c in capsules:
-                    R, p = kin.pose(c.link)
-                    body[k] = min(body[k], obstacles.capsule_distance(p + R @ c.a, p + R @ c.b,
-                                                                      c.radius))
+            if obstacles is not None and capsules:
+                poses = [kin.pose(c.link) for c in capsules]
+                a = np.array([p + R @ c.a for c, (R, p) in zip(capsules, poses)])
+                b = np.array([p + R @ c.b for c, (R, p) in zip(capsules, poses)])
+                body[k] = min(c.distance for c in obstacles.capsules_closest(a, b, radii))
         ev.cap_t, ev.cap_positions = t, caps
         if obstacles is not None:
             ev.cap_distances = dists

@@ -16,7 +16,8 @@ The path and goal are the ones the guidance accepted (``/usm/path_active``,
 them (recorded with a topic filter, or before they existed) falls back to the
 last ``/usm/path`` that is a valid path (:func:`usm_guidance.wlos.clean_waypoints`)
 and the last finite ``/usm/goal``: a message the guidance rejected never
-becomes the reference of the metrics. Messages are the
+becomes the reference of the metrics. A bag that recorded the topic but no
+message on it (the guidance refused every path or goal) has no reference. Messages are the
 rosbags dataclasses; the conversions of :mod:`usm_msgs_py.convert` only read
 attributes, so they apply to them unchanged.
 
@@ -30,7 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from usm_msgs_py import contract, convert
-from usm_msgs_py.bag import read_bag
+from usm_msgs_py.bag import bag_info, read_bag
 from usm_msgs_py.scenario import Obstacle
 
 from ..wlos import PathError, clean_waypoints
@@ -177,8 +178,9 @@ def read_run(bag: str | Path, until: float | None = None) -> RunData:
     data.thrust = _series(thrust_t, thrust_names, thrust_eff)
     data.clock = np.array(clock)
     data.clock_log = np.array(clock_log)
-    data.waypoints = active_path if contract.PATH_ACTIVE in data.topics else sent_path
-    data.goal = active_goal if contract.GOAL_ACTIVE in data.topics else sent_goal
+    recorded = {t.name for t in bag_info(bag)}           # also topics with no message
+    data.waypoints = active_path if contract.PATH_ACTIVE in recorded else sent_path
+    data.goal = active_goal if contract.GOAL_ACTIVE in recorded else sent_goal
     return data
 
 
