@@ -9,6 +9,7 @@ import subprocess
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 import yaml
 
@@ -181,6 +182,32 @@ def test_full_path_following_run_completes_and_is_analysed(ros_env, tmp_path):
     assert metrics["thruster_actuation_integral"] is not None
     assert (out / "plots" / "trajectory.png").exists()
     assert processes_mentioning(str(out)) == []
+    _check_recorded_tf(out / "bag")
+
+
+def _check_recorded_tf(bag: Path) -> None:
+    """The recorder wrote /tf: one transform per frame per state, whose composed head tip
+    matches the kinematics of the recorded state with that stamp (issue 14)."""
+    from test_tf_bag import end_effector_from_tf
+
+    from usm_guidance.analysis.reader import read_run
+    from usm_motion_control.kinematics import UsmKinematics
+    from usm_msgs_py.bag import read_bag
+    run = read_run(bag)
+    kin = UsmKinematics(run.urdf)
+    tfs = [m.msg for m in read_bag(bag, {"/tf"})]
+    stamps = {t.transforms[0].header.stamp.sec * 10**9 + t.transforms[0].header.stamp.nanosec
+              for t in tfs}
+    assert len(stamps) == len(run.odom_t)                 # every state has its /tf
+    assert all(len(t.transforms) == len(kin.frame_names) for t in tfs)
+    last = tfs[-1]
+    k = int(np.argmin(np.abs(run.odom_t - (last.transforms[0].header.stamp.sec
+                                           + last.transforms[0].header.stamp.nanosec * 1e-9))))
+    joints = dict(zip(run.joints.names, run.joints.values[np.searchsorted(run.joints.t, run.odom_t[k])]))
+    kin.update(run.base_position[k], run.base_quat[k], [joints[n] for n in kin.joint_names])
+    R, p = end_effector_from_tf(last)
+    np.testing.assert_allclose(p, kin.position("end_effector"), atol=1e-9)
+    assert len([m for m in read_bag(bag, {"/usm/thrust_markers"})]) > 0
 
 
 def short_ca_scenario(tmp_path: Path) -> Path:

@@ -89,6 +89,16 @@ TOPICS: dict[str, tuple[str, QoSProfile]] = {
     STATUS: ("diagnostic_msgs/msg/DiagnosticArray", STATUS_QOS),
 }
 
+# Topics that exist only in bags: the recorder derives them from recorded ones and
+# writes them itself (usm_msgs_py.derived_topics; tf2_msgs has no Python wheel, so no
+# node publishes /tf). Topic -> message type.
+TF = "/tf"
+THRUST_MARKERS = "/usm/thrust_markers"
+DERIVED_TOPICS: dict[str, str] = {
+    TF: "tf2_msgs/msg/TFMessage",
+    THRUST_MARKERS: "visualization_msgs/msg/MarkerArray",
+}
+
 # ROS node -> the topics it publishes (the "publisher" column of the topic table).
 # The runner releases a paused simulator only once the recorder has recorded a
 # message of every one of these publishers, so no node's first messages are lost.

@@ -16,6 +16,10 @@ Parameters (all read once at start-up):
 * ``status_period`` (s, wall clock): the status (below) is re-sent when this
   long has passed at a graph search, and at the next graph search when what
   it says of the publishers changed.
+* ``derived`` (string array): derivers (:mod:`usm_msgs_py.derived_topics`) whose
+  topics are written beside the recorded ones; default ``["tf"]``: ``/tf`` and
+  ``/usm/thrust_markers`` from the recorded description, states and thrust
+  (``usm_motion_control.tf_bag``), for Foxglove's 3D panel. ``[""]`` for none.
 
 Status: ``/usm/status``, name ``usm_recorder``, keys, per recorded topic,
 ``publishers/<topic>`` (publishers its subscription has matched) and
@@ -62,12 +66,14 @@ from rclpy.topic_endpoint_info import TopicEndpointInfo
 from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness,
                                 QosReliability, QosTime)
 
+from . import derived_topics
 from .bag import DEFAULT_CHUNK_SIZE, BagWriter, qos_profile
 from .contract import CLOCK, RECORDER_NODE, ROBOT_DESCRIPTION, STATUS, STATUS_QOS, TOPICS
 from .convert import status_array
 from .node_tools import declare, run_node
 
 DEFAULT_TOPICS = ["/usm/*", CLOCK, ROBOT_DESCRIPTION]
+DEFAULT_DERIVED = ["tf"]
 RECORD_DEPTH = 1000
 
 
@@ -138,6 +144,8 @@ class RecorderNode(Node):
         self.status_period = declare(self, "status_period", 1.0,
                                      "s (wall clock) at most between two status reports",
                                      0.05, 60.0)
+        derived = [n for n in declare(self, "derived", list(DEFAULT_DERIVED),
+                                      "derivers of bag-only topics (/tf ...); [''] for none") if n]
         path = Path(output or time.strftime("usm_bag_%Y%m%d_%H%M%S"))
         try:
             self.writer = BagWriter(path, chunk_size=chunk_size)
@@ -153,6 +161,17 @@ class RecorderNode(Node):
         self.create_timer(discovery, self._search_and_report, clock=self._wall)
         self.create_timer(flush, self.writer.flush, clock=self._wall)
         self.get_logger().info(f"recording {self.patterns} to {path}")
+        try:
+            self.derivers = list(derived_topics.load(derived).values())
+        except KeyError as error:
+            self.get_logger().fatal(f"derived: {error}")
+            raise SystemExit(2) from None
+        self._feeds: dict[str, list[derived_topics.Deriver]] = {}
+        for deriver in self.derivers:
+            for topic, msgtype in deriver.outputs.items():
+                self.writer.add_topic(topic, msgtype, [qos_profile()])
+            for topic in deriver.inputs:
+                self._feeds.setdefault(topic, []).append(deriver)
         for topic, (msgtype, profile) in TOPICS.items():
             if self.wanted(topic):
                 latched = profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
@@ -211,9 +230,22 @@ class RecorderNode(Node):
     def _callback(self, topic: str):
         writer = self.writer
 
+        feeds = self._feeds.get(topic, [])
+
         def record(data: bytes) -> None:
-            if not writer.closed:
-                writer.write(topic, time.time_ns(), data)
+            if writer.closed:
+                return
+            now = time.time_ns()
+            writer.write(topic, now, data)
+            for deriver in feeds:
+                try:
+                    derived = deriver.feed(topic, data)
+                except Exception as exc:  # noqa: BLE001 - a deriver's failure must not stop recording
+                    self.get_logger().warning(f"{type(deriver).__name__} on {topic}: {exc!r}",
+                                              throttle_duration_sec=5.0)
+                    continue
+                for out_topic, out_data in derived:
+                    writer.write(out_topic, now, out_data)
 
         def record_status(data: bytes) -> None:
             record(data)                # recorded as received, whatever follows
