@@ -17,6 +17,10 @@ from pathlib import Path
 
 import pytest
 
+# MuJoCo's renderer without a display (tests/test_video.py): must be set before any test
+# module imports mujoco.
+os.environ.setdefault("MUJOCO_GL", "egl")
+
 from usm_msgs_py.ros_domain import claim_domain, isolated_environment
 
 REPO = Path(__file__).resolve().parents[1]

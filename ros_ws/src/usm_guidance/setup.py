@@ -27,6 +27,7 @@ setup(
             "usm_send_goal = usm_guidance.send_cli:send_goal_main",
             "usm_analyze = usm_guidance.analysis.cli:analyze_main",
             "usm_compare = usm_guidance.analysis.cli:compare_main",
+            "usm_render = usm_guidance.analysis.video:main",
         ],
     },
 )
