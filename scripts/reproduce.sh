@@ -8,13 +8,14 @@
 # diag(0, 0, 0, 0.13, 0.13, 0.13)), and `tuned`, the scenario's own.
 #
 #   scripts/reproduce.sh [--out DIR] [--gains tuned|table_5_1|both] [--scenario NAME_OR_FILE]
-#                        [--set NODE.PARAM=V ...]
+#                        [--set NODE.PARAM=V ...] [--render]
 #
 # DIR defaults to runs/reproduce/<timestamp>; each run goes to DIR/<gains>/cc_disabled
 # and DIR/<gains>/cc_enabled (bag, metrics.json, plots/). Extra --set overrides apply
-# to every run. Each table is also written to DIR/<gains>/table.md.
+# to every run. Each table is also written to DIR/<gains>/table.md. --render also writes
+# each run's video (RUN/video.mp4, 8x real time, scripts/render.sh).
 #
-#   scripts/reproduce.sh --currents [--out DIR] [--set NODE.PARAM=V ...]
+#   scripts/reproduce.sh --currents [--out DIR] [--set NODE.PARAM=V ...] [--render]
 #
 # instead runs straight_line_current and waypoint_navigation_current (thesis 6.2:
 # ocean currents) with plain LOS and with integral LOS (integral_gain 0.25, the
@@ -27,6 +28,7 @@ out="$root/runs/reproduce/$(date +%Y%m%d-%H%M%S)"
 scenario="waypoint_navigation"
 gains="both"
 currents=false
+render=false
 extra=()
 while [[ $# -gt 0 ]]; do
   case "$1" in
@@ -34,8 +36,9 @@ while [[ $# -gt 0 ]]; do
     --scenario) scenario="$2"; shift 2 ;;
     --gains) gains="$2"; shift 2 ;;
     --currents) currents=true; shift ;;
+    --render) render=true; shift ;;
     --set) extra+=(--set "$2"); shift 2 ;;
-    -h|--help) sed -n '2,25p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,26p' "$0"; exit 0 ;;
     *) echo "reproduce.sh: unknown argument $1 (see --help)" >&2; exit 2 ;;
   esac
 done
@@ -52,6 +55,10 @@ if $currents; then
       mkdir -p "$out/currents/$name"
       "$root/scripts/run_scenario.sh" "$name" --out "$out/currents/$name/$law" \
         ${args[@]+"${args[@]}"} ${extra[@]+"${extra[@]}"}
+      if $render; then
+        "$root/scripts/render.sh" "$out/currents/$name/$law" --speed 8 \
+          --out "$out/currents/$name/$law/video.mp4"
+      fi
     done
   done
   exec "$root/.venv/bin/python" - "$out/currents" <<'EOF'
@@ -98,6 +105,9 @@ for case in disabled enabled; do
   "$root/scripts/run_scenario.sh" "$scenario" --out "$out/$set/cc_$case" \
     --set "configuration_controller.enabled=$flag" ${gain_args[@]+"${gain_args[@]}"} \
     ${extra[@]+"${extra[@]}"}
+  if $render; then
+    "$root/scripts/render.sh" "$out/$set/cc_$case" --out "$out/$set/cc_$case/video.mp4" --speed 8
+  fi
 done
 echo "reproduce.sh: gains $set"
 "$root/.venv/bin/python" - "$out/$set" <<'EOF'

@@ -5,23 +5,26 @@
 # the minimum distance of each CAP to the obstacles, the whole-body minimum distance
 # (link capsules) and the contacts counted by the simulator.
 #
-#   scripts/reproduce_ca.sh [--out DIR] [--only NAME[,NAME..]] [--set NODE.PARAM=V ...]
+#   scripts/reproduce_ca.sh [--out DIR] [--only NAME[,NAME..]] [--set NODE.PARAM=V ...] [--render]
 #
 # DIR defaults to runs/reproduce_ca/<timestamp>; each run goes to DIR/<scenario>
 # (bag, metrics.json, plots/ with ee_active.png and snapshots.png). The table is
-# also written to DIR/table.md.
+# also written to DIR/table.md. --render also writes each run's video
+# (DIR/<scenario>/video.mp4, 4x real time, side view, scripts/render.sh).
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 out="$root/runs/reproduce_ca/$(date +%Y%m%d-%H%M%S)"
 scenarios=(single_obstacle_head_only single_obstacle_all_caps gain_low gain_high
            arbitrary_obstacle cluttered)
 extra=()
+render=false
 while [[ $# -gt 0 ]]; do
   case "$1" in
     --out) out="$2"; shift 2 ;;
     --only) IFS=, read -r -a scenarios <<< "$2"; shift 2 ;;
     --set) extra+=(--set "$2"); shift 2 ;;
-    -h|--help) sed -n '2,12p' "$0"; exit 0 ;;
+    --render) render=true; shift ;;
+    -h|--help) sed -n '2,14p' "$0"; exit 0 ;;
     *) echo "reproduce_ca.sh: unknown argument $1 (see --help)" >&2; exit 2 ;;
   esac
 done
@@ -35,6 +38,8 @@ for name in "${scenarios[@]}"; do
       2>&1 | tee "$out/$name/run_scenario.txt"; then
     echo "reproduce_ca.sh: $name FAILED (logs in $out/$name)" >&2
     failed+=("$name")
+  elif $render; then
+    "$root/scripts/render.sh" "$out/$name" --out "$out/$name/video.mp4" --camera side
   fi
 done
 "$root/.venv/bin/python" - "$out" "${scenarios[@]}" <<'EOF'

@@ -133,9 +133,9 @@ class RunRenderer:
             low, high = points.min(axis=0), points.max(axis=0)
             self.camera.lookat[:] = (low + high) / 2.0
             fov = math.radians(float(self.model.vis.global_.fovy))
-            aspect = options.width / options.height         # the extent across the picture
+            # the largest extent fits the picture's height (fovy), so it fits either way
             self.camera.distance = max(self.camera.distance, 1.0 + 1.15 * float(np.max(high - low))
-                                       / (2.0 * math.tan(fov / 2.0) * aspect))
+                                       / (2.0 * math.tan(fov / 2.0)))
         names = run.joints.names
         self._joint_cols = [names.index(n) for n in desc.joint_names]
         self._distances = None
