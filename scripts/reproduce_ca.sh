@@ -24,7 +24,7 @@ while [[ $# -gt 0 ]]; do
     --only) IFS=, read -r -a scenarios <<< "$2"; shift 2 ;;
     --set) extra+=(--set "$2"); shift 2 ;;
     --render) render=true; shift ;;
-    -h|--help) sed -n '2,14p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,13p' "$0"; exit 0 ;;
     *) echo "reproduce_ca.sh: unknown argument $1 (see --help)" >&2; exit 2 ;;
   esac
 done

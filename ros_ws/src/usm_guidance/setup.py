@@ -23,6 +23,7 @@ setup(
             "usm_run_scenario = usm_guidance.run_scenario:main",
             "usm_composed = usm_guidance.composed:main",
             "usm_graph = usm_guidance.live_graph:main",
+            "usm_foxglove = usm_guidance.foxglove_node:main",
             "usm_send_path = usm_guidance.send_cli:send_path_main",
             "usm_send_goal = usm_guidance.send_cli:send_goal_main",
             "usm_analyze = usm_guidance.analysis.cli:analyze_main",

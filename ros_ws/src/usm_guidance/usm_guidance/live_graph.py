@@ -1,12 +1,13 @@
 """``usm_graph MODE``: the live node graph, for sending paths or goals by hand.
 
     usm_graph path_following|collision_avoidance [--scenario S] [--record BAG_DIR]
-              [--set NODE.PARAM=VALUE ...] [--respawn]
+              [--set NODE.PARAM=VALUE ...] [--respawn] [--foxglove]
 
 Starts the simulator in realtime (wall clock, ``duration`` 0: no end) and
 every controller of MODE, each as its own process with ``use_sim_time`` and
 the parameters of the scenario (default ``open_water``: an empty world, the
-robot straight at 5 m depth), plus the recorder with ``--record``. Unlike
+robot straight at 5 m depth), plus the recorder with ``--record`` and the Foxglove viewer ``usm_foxglove``
+with ``--foxglove``. Unlike
 ``usm_run_scenario`` it sends no path or goal: the controllers wait for them
 on ``/usm/path`` and ``/usm/goal`` (``scripts/send_path.sh``,
 ``scripts/send_goal.sh``), and the robot holds still meanwhile.
@@ -38,8 +39,9 @@ from usm_msgs_py.ros_domain import isolated_environment
 from usm_msgs_py.scenario import ScenarioError
 from usm_msgs_py.stop_watchdog import arm_stop_watchdog, disarm_stop_watchdog
 
-from .run_scenario import (CONTROLLERS, NODES, RECORDER, RUNNER_STOP_GRACE, SIM, Processes,
-                           RunError, node_parameters, parse_overrides, write_params_file)
+from .run_scenario import (CONTROLLERS, FOXGLOVE, NODES, RECORDER, RUNNER_STOP_GRACE, SIM,
+                           NodeSpec, Processes, RunError, node_parameters, parse_overrides,
+                           write_params_file)
 from .scenario_checks import check_geometry
 
 DEFAULT_SCENARIO = "open_water"
@@ -65,6 +67,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="also record every topic into this (new) bag folder")
     p.add_argument("--set", action="append", default=[], metavar="NODE.PARAM=VALUE",
                    help="override a node parameter (repeatable)")
+    p.add_argument("--foxglove", action="store_true",
+                   help="also serve the live scene to Foxglove (usm_foxglove, ws://127.0.0.1:8765)")
     p.add_argument("--respawn", action="store_true",
                    help="start a node that exited again after 1 s")
     p.add_argument("--logs", default=None,
@@ -104,6 +108,9 @@ def run(args: argparse.Namespace) -> int:
     files = {name: logs / "params" / f"{name}.yaml" for name in nodes}
     for name in nodes:
         write_params_file(files[name], name, params[name])
+    launched = {name: (NODES[name], [files[name]]) for name in nodes}
+    if args.foxglove:
+        launched[FOXGLOVE.name] = (FOXGLOVE, [])
     env = isolated_environment(dict(os.environ), int(os.environ.get("ROS_DOMAIN_ID", "0")))
 
     def stop(signum: int, _frame: Any) -> None:
@@ -114,9 +121,12 @@ def run(args: argparse.Namespace) -> int:
     arm_stop_watchdog(RUNNER_STOP_GRACE, "graph")
     procs = Processes(env, logs)
     try:
-        for name in nodes:
-            child = procs.start(NODES[name], [files[name]])
+        for name, (spec, params_files) in launched.items():
+            child = procs.start(spec, params_files)
             print(f"graph: started {name} (pid {child.proc.pid})", flush=True)
+        if args.foxglove:
+            print("graph: in Foxglove: Open connection, Foxglove WebSocket, ws://127.0.0.1:8765",
+                  flush=True)
         print(f"graph: {args.mode} up on ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']} (localhost); "
               f"logs in {logs}" + (f"; recording {params[RECORDER]['output']}" if args.record
                                    else ""), flush=True)
@@ -124,7 +134,7 @@ def run(args: argparse.Namespace) -> int:
                                 if args.mode == "path_following" else
                                 "a goal: scripts/send_goal.sh 3 1 -5")
               + "; Ctrl-C stops the graph", flush=True)
-        return _supervise(procs, files, args.respawn)
+        return _supervise(procs, launched, args.respawn)
     except _Stop as exc:
         print(f"graph: {exc} received; stopping every node", flush=True)
         return 0
@@ -136,7 +146,8 @@ def run(args: argparse.Namespace) -> int:
             signal.signal(sig, handler)
 
 
-def _supervise(procs: Processes, files: dict[str, Path], respawn: bool) -> int:
+def _supervise(procs: Processes, launched: dict[str, tuple[NodeSpec, list[Path]]],
+               respawn: bool) -> int:
     """Report nodes that exit, start them again with ``respawn``; return when the
     simulator exits (exit code 1)."""
     restart_at: dict[str, float] = {}
@@ -158,7 +169,7 @@ def _supervise(procs: Processes, files: dict[str, Path], respawn: bool) -> int:
         for name, when in list(restart_at.items()):
             if time.monotonic() >= when:
                 del restart_at[name]
-                child = procs.start(NODES[name], [files[name]])
+                child = procs.start(*launched[name])
                 print(f"graph: restarted {name} (pid {child.proc.pid})", flush=True)
 
 

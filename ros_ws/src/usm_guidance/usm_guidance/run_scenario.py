@@ -111,6 +111,7 @@ NODES = {
                                   "ThrustAllocationNode"),
 }
 COMPOSED = NodeSpec("usm_composed", "usm_composed", "usm_guidance.composed", "")
+FOXGLOVE = NodeSpec("usm_foxglove", "usm_foxglove", "usm_guidance.foxglove_node", "FoxgloveNode")
 CONTROLLERS = {
     "path_following": ["wlos_guidance", "configuration_controller", "dynamic_controller",
                        "thrust_allocation"],
@@ -470,6 +471,9 @@ def run(args: argparse.Namespace) -> int:
     except ScenarioError as exc:
         raise RunError(f"invalid scenario: {exc}", 2) from None
     scenario_path = Path(scenario.source).resolve()
+    if args.foxglove and not args.realtime:
+        raise RunError("--foxglove needs --realtime: a viewer of a lockstep run would see it "
+                       "flash by", 2)
     needed = check_nodes_exist(scenario.mode)
     overrides = parse_overrides(args.set)
     params = node_parameters(scenario, overrides, needed)
@@ -541,6 +545,10 @@ def run(args: argparse.Namespace) -> int:
         error = watcher.set_sim_parameter("paused", False)
         if error is not None:
             raise RunError(f"could not release the paused simulator: {error}")
+        if args.foxglove:
+            viewer = procs.start(FOXGLOVE, [])
+            print(f"run_scenario: Foxglove viewer started (log {viewer.log}); in Foxglove: Open "
+                  f"connection, Foxglove WebSocket, ws://127.0.0.1:8765", flush=True)
         cpu_at_release = procs.cpu_seconds()
         print(f"run_scenario: graph up, every publisher recorded; simulator released "
               f"(wall {time.monotonic() - wall_start:.1f} s)", flush=True)
@@ -758,6 +766,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--composed", action="store_true",
                    help="every node in one process on one executor (usm_composed) instead of "
                         "one process per node")
+    p.add_argument("--foxglove", action="store_true",
+                   help="with --realtime: also serve the live scene to Foxglove (usm_foxglove, "
+                        "ws://127.0.0.1:8765)")
     p.add_argument("--no-analysis", action="store_true", help="record only; skip the analysis")
     p.add_argument("--startup-timeout", type=_seconds, default=60.0,
                    help="s wall for the graph to come up (default 60)")
