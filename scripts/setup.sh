@@ -40,5 +40,16 @@ for p in "${packages[@]}"; do args+=(-e "ros_ws/src/$p"); done
 # isolated build environment would fetch.
 "$venv/bin/python" -m pip install --quiet --disable-pip-version-check --no-deps \
   --no-build-isolation "${args[@]}"
+# Debian packages for the viewer test (tests/test_viewer.py: a real X display and a
+# screenshot). Optional: without them that test is skipped with its reason.
+if ! command -v Xvfb >/dev/null || ! command -v import >/dev/null; then
+  if [[ $(id -u) == 0 ]] && command -v apt-get >/dev/null; then
+    echo "setup.sh: installing xvfb and imagemagick (Debian) for the viewer test"
+    { apt-get update -qq && apt-get install -y -qq --no-install-recommends xvfb imagemagick; } \
+      >/dev/null 2>&1 || echo "setup.sh: could not install xvfb/imagemagick; the viewer test will be skipped"
+  else
+    echo "setup.sh: no Xvfb/ImageMagick (apt-get install xvfb imagemagick); the viewer test will be skipped"
+  fi
+fi
 echo "$want" > "$stamp"
 echo "setup.sh: ready ($venv)"

@@ -444,8 +444,15 @@ class SimNode(Node):
         if not os.environ.get("DISPLAY"):
             self.get_logger().warning("viewer requested but no DISPLAY; running headless")
             return None
+        import mujoco
         import mujoco.viewer
-        return mujoco.viewer.launch_passive(self.sim.model, self.sim.data)
+        viewer = mujoco.viewer.launch_passive(self.sim.model, self.sim.data,
+                                              show_left_ui=False, show_right_ui=False)
+        with viewer.lock():                  # a camera that follows the base link
+            viewer.cam.type = mujoco.mjtCamera.mjCAMERA_TRACKING
+            viewer.cam.trackbodyid = int(self.sim.world.link_body_ids[self.sim.desc.base_link])
+            viewer.cam.distance, viewer.cam.elevation, viewer.cam.azimuth = 4.0, -25.0, 210.0
+        return viewer
 
     def on_shutdown(self) -> None:
         self._stop.set()
