@@ -35,7 +35,7 @@ def test_latched_topics_are_transient_local():
 def test_topic_constants_are_all_in_the_table():
     constants = {v for k, v in vars(contract).items()
                  if k.isupper() and isinstance(v, str) and v.startswith("/")}
-    assert constants == set(contract.TOPICS)
+    assert constants == set(contract.TOPICS) | set(contract.DERIVED_TOPICS)
 
 
 def test_readme_topic_table_matches_contract():

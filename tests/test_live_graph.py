@@ -83,7 +83,8 @@ def test_killed_allocation_zeroes_the_thrust_and_a_respawned_one_resumes(ros_env
     graph = Graph(ros_env, "path_following", "--respawn", "--logs", str(tmp_path / "logs"))
     probe = ThrustProbe()
     try:
-        assert probe.spin_until(lambda: probe.thrusting_since(0.0), timeout=90), graph.lines
+        assert probe.spin_until(lambda: probe.thrusting_since(0.0) and len(probe.commands) > 10,
+                                timeout=90), graph.lines
         probe.settle(1.0)
         allocation = graph.pid_of("thrust_allocation")
         os.kill(allocation, signal.SIGKILL)

@@ -161,7 +161,7 @@ def test_every_contract_type_reads_back_identical(nodes, ros_node, tmp_path):
         summary = reader.get_summary()
         topics = {c.topic for c in summary.channels.values()}
         count = sum(1 for _ in reader.iter_messages())
-    assert topics == set(contract.TOPICS) | {extra}
+    assert topics == set(contract.TOPICS) | {extra} | set(contract.DERIVED_TOPICS)
     assert count > sum(len(v) for v in got.values())     # + the recorder's status
 
 

@@ -29,6 +29,7 @@ setup(
             "usm_analyze = usm_guidance.analysis.cli:analyze_main",
             "usm_compare = usm_guidance.analysis.cli:compare_main",
             "usm_render = usm_guidance.analysis.video:main",
+            "usm_sweep = usm_guidance.sweep:main",
         ],
     },
 )
