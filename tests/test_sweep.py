@@ -31,7 +31,8 @@ def test_grid_is_the_cartesian_product_last_key_fastest():
     assert [r.id for r in runs][:2] == ["run_000", "run_001"] and len(runs) == 8
     assert runs[2].params == {"wlos_guidance.look_ahead": 2.0, "configuration_controller.k_ik": 0.6}
     assert runs[1].repeat == 1 and runs[1].params == runs[0].params
-    for bad, why in [(["look_ahead=1"], "unknown node"), (["wlos_guidance.x="], "expected"),
+    for bad, why in [(["look_ahead=1"], "expected NODE.PARAM"), (["wlos.x=1"], "unknown node"),
+                     (["wlos_guidance.x="], "expected"),
                      (["wlos_guidance.x={a: 1}"], "must be a bool")]:
         with pytest.raises(RunError, match=why):
             parse_grid(bad)

@@ -99,14 +99,21 @@ def parse_grid(items: list[str]) -> dict[str, list[Any]]:
             raise RunError(f"--grid {item!r}: expected NODE.PARAM=V1,V2,...", 2)
         if key in grid:
             raise RunError(f"--grid {key}: given twice", 2)
-        values = []
-        for text in split_values(raw):
-            node, param = key.split(".", 1) if "." in key else (key, "")
-            values.append(parse_overrides([f"{key}={text}"])[node][param])
-        grid[key] = values
+        grid[key] = [_checked_value(key, text, f"--grid {item!r}") for text in split_values(raw)]
     if not grid:
         raise RunError("give at least one --grid NODE.PARAM=V1,V2,...", 2)
     return grid
+
+
+def _checked_value(key: str, text: str, where: str) -> Any:
+    """The value of ``NODE.PARAM=text``, checked as ``--set`` checks it; RunError names ``where``."""
+    try:
+        node, param = key.split(".", 1)
+        return parse_overrides([f"{key}={text}"])[node][param]
+    except ValueError:
+        raise RunError(f"{where}: expected NODE.PARAM=V1,V2,...", 2) from None
+    except RunError as exc:               # "--set 'K=V': why": keep the why
+        raise RunError(f"{where}: {str(exc).split(': ', 1)[1]}", 2) from None
 
 
 def grid_runs(grid: dict[str, list[Any]], repeat: int = 1) -> list[Run]:
@@ -133,8 +140,7 @@ def load_study(path: Path) -> tuple[str, dict[str, list[Any]], int]:
     for key, values in data["grid"].items():
         if not isinstance(values, list) or not values:
             raise RunError(f"{path}: grid.{key}: must be a non-empty list of values", 2)
-        grid[key] = [parse_overrides([f"{key}={json.dumps(v)}"])[key.split('.')[0]]
-                     [key.split(".", 1)[1]] for v in values]
+        grid[key] = [_checked_value(key, json.dumps(v), f"{path}: grid.{key}") for v in values]
     repeat = data.get("repeat", 1)
     if isinstance(repeat, bool) or not isinstance(repeat, int) or repeat < 1:
         raise RunError(f"{path}: repeat: must be a whole number >= 1, got {repeat!r}", 2)
@@ -305,12 +311,17 @@ class Sweep:
 
 
 # -- the table ---------------------------------------------------------------------------
+NOT_METRICS = ("bag", "topics", "null_reasons")     # where the run is, what it recorded, why
+
+
 def flat_metrics(metrics: dict[str, Any]) -> dict[str, Any]:
-    """Scalar metrics, per-CAP mappings flattened (``min_cap_distance.cap_head``); lists and
-    reasons left out."""
+    """Scalar metrics, per-CAP mappings flattened (``min_cap_distance.cap_head``); lists,
+    the bag's path and the reasons for nulls left out (each run's metrics.json has them)."""
     out = {}
     for key, value in metrics.items():
-        if isinstance(value, dict) and key != "null_reasons":
+        if key in NOT_METRICS:
+            continue
+        if isinstance(value, dict):
             out |= {f"{key}.{k}": v for k, v in value.items() if not isinstance(v, (dict, list))}
         elif isinstance(value, (int, float, str)) or value is None:
             out[key] = value
