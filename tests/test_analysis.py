@@ -392,3 +392,16 @@ def test_compare_refuses_a_run_that_failed_before_it_started(tmp_path, capsys):
     SyntheticBag(failed / "bag").close()           # the recorder ran, the simulator never did
     assert compare_main([str(tmp_path / "good"), str(failed)]) == 2
     assert "no /usm/odom samples" in capsys.readouterr().err
+
+
+def test_saturation_reversals_and_total_variation():
+    from usm_guidance.analysis.metrics import reversal_times, total_variation_rate
+    t = np.arange(0.0, 3.0, 0.1)
+    f = np.zeros((len(t), 2))
+    f[5, 0], f[8, 0] = 38.0, -40.0          # +35 to -35 within 0.3 s: one reversal
+    f[9, 0] = -36.0                         # still on the same side: no new one
+    f[20, 0], f[27, 0] = 40.0, -40.0        # 0.7 s apart: too slow, not chatter
+    f[12, 1], f[13, 1], f[14, 1] = -39.0, 39.0, -39.0     # two quick reversals
+    assert reversal_times(t, f) == pytest.approx([0.8, 1.3, 1.4])
+    assert total_variation_rate(t, f) == pytest.approx(np.abs(np.diff(f, axis=0)).sum() / 2.9)
+    assert total_variation_rate(t[:1], f[:1]) is None

@@ -18,12 +18,13 @@ import numpy as np
 
 from .metrics import (CONVERGENCE_BAND, GOAL_TOLERANCE, actuation_integral,
                       goal_metrics, link_capsules, path_metrics, polyline_distance,
-                      real_time)
+                      real_time, reversal_times, total_variation_rate)
 from .reader import RunData
 
 SIM_NODE = "usm_sim"
 CA_NODE = "ca_planner"
-METRIC_KEYS = ("path_deviation_integral", "thruster_actuation_integral", "steady_state_path_error",
+METRIC_KEYS = ("path_deviation_integral", "thruster_actuation_integral", "saturation_reversals",
+               "thrust_total_variation", "steady_state_path_error",
                "steady_state_crab_angle",
                "max_path_error_after_convergence", "convergence_time", "final_distance_to_goal",
                "time_to_goal", "min_cap_distance", "min_body_distance", "contacts", "sim_time",
@@ -39,6 +40,7 @@ class Evaluation:
     cap_distances: dict[str, np.ndarray] = field(default_factory=dict)    # K
     r_o: dict[str, float] = field(default_factory=dict)      # CAP or "all" -> R_o
     active_spans: dict[str, list[tuple[float, float]]] = field(default_factory=dict)
+    reversals: list[float] = field(default_factory=list)     # s, saturation reversals
 
 
 def _joint_rows(run: RunData, names: list[str]) -> np.ndarray | None:
@@ -121,6 +123,9 @@ def evaluate(run: RunData, band: float = CONVERGENCE_BAND,
                  steady_state_crab_angle=pm.steady_state_crab_angle)
     if run.thrust is not None and len(run.thrust) > 0:
         m["thruster_actuation_integral"] = actuation_integral(run.thrust.t, run.thrust.values)
+        ev.reversals = reversal_times(run.thrust.t, run.thrust.values)
+        m["saturation_reversals"] = len(ev.reversals)
+        m["thrust_total_variation"] = total_variation_rate(run.thrust.t, run.thrust.values)
 
     kin = None
     q = None
@@ -192,6 +197,8 @@ def null_reasons(run: RunData, metrics: dict[str, Any]) -> dict[str, str]:
     clock = "no /clock" if len(run.clock) < 2 else None
     needs = {
         "thruster_actuation_integral": ["no /usm/thrust samples" if run.thrust is None else None],
+        "saturation_reversals": ["no /usm/thrust samples" if run.thrust is None else None],
+        "thrust_total_variation": ["no /usm/thrust samples" if run.thrust is None else None],
         "final_distance_to_goal": [odom, goal, goal_model],
         "time_to_goal": [odom, goal, goal_model],
         "min_cap_distance": [odom, model, obstacles],

@@ -8,6 +8,11 @@ over the recorded samples):
   "the smallest distance to the path at each time instant"), m s.
 * ``thruster_actuation_integral`` = int sum_j |f_j(t)| dt over the applied
   thrusts of ``/usm/thrust`` (Table 5.2, Fig. 5.5b), N s.
+* ``saturation_reversals``: thruster chatter, the number of times one thruster
+  goes from >= +35 N to <= -35 N, or back, within 0.5 s (``SATURATION_LEVEL``,
+  ``REVERSAL_WINDOW``; the thrusters saturate at 40 N); summed over thrusters.
+* ``thrust_total_variation``: sum_j sum_k |f_j(t_k+1) - f_j(t_k)| over the run,
+  divided by its duration, N/s: how much the thrust moves, smooth or not.
 * ``convergence_time``: first t with d(t) <= ``band`` (default 0.1 m).
 * ``max_path_error_after_convergence`` = max d(t) for t >= convergence_time
   (overshoot at the waypoint corners), m.
@@ -124,6 +129,33 @@ def _crab_angle(quat_xyzw: np.ndarray, direction: np.ndarray) -> float:
 def actuation_integral(t: np.ndarray, thrust: np.ndarray) -> float:
     """int sum_j |f_j| dt (Table 5.2)."""
     return trapezoid(np.sum(np.abs(thrust), axis=1), t)
+
+
+SATURATION_LEVEL = 35.0       # N: a thrust at least this large either way is near saturation
+REVERSAL_WINDOW = 0.5         # s: from one side to the other within this counts as a reversal
+
+
+def reversal_times(t: np.ndarray, thrust: np.ndarray, level: float = SATURATION_LEVEL,
+                   window: float = REVERSAL_WINDOW) -> list[float]:
+    """Times of the saturation reversals of a thrust series (K samples x m thrusters):
+    a sample >= +level followed by one <= -level (or the other way round) within
+    ``window`` s, with no sample of the first sign in between; one per reversal."""
+    out = []
+    for f in np.asarray(thrust, float).T:
+        side = np.where(f >= level, 1, np.where(f <= -level, -1, 0))
+        last_t, last_side = None, 0
+        for k in np.flatnonzero(side):
+            if last_side and side[k] != last_side and t[k] - last_t <= window:
+                out.append(float(t[k]))
+            last_t, last_side = t[k], side[k]
+    return sorted(out)
+
+
+def total_variation_rate(t: np.ndarray, thrust: np.ndarray) -> float | None:
+    """sum_j sum_k |f_j(t_k+1) - f_j(t_k)| / (t_end - t_start), N/s."""
+    if len(t) < 2 or t[-1] <= t[0]:
+        return None
+    return float(np.abs(np.diff(np.asarray(thrust, float), axis=0)).sum() / (t[-1] - t[0]))
 
 
 def goal_metrics(t: np.ndarray, distance: np.ndarray,

@@ -105,6 +105,9 @@ def make_plots(run: RunData, ev: Evaluation, out: Path) -> list[Path]:
         fig, (a, b) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
         for j, name in enumerate(th.names):
             a.plot(th.t, th.values[:, j], label=name, lw=1)
+        if ev.reversals:                                  # thruster chatter, marked
+            a.plot(ev.reversals, np.zeros(len(ev.reversals)), "kx", ms=5,
+                   label=f"saturation reversals ({len(ev.reversals)})")
         a.set(ylabel="thrust [N]", title="Thrust per thruster")
         a.legend(fontsize=7, ncol=2)
         a.grid(True, alpha=0.3)
