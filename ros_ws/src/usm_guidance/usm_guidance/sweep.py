@@ -398,6 +398,10 @@ def main(argv: list[str] | None = None) -> int:
     except RunError as exc:
         print(f"sweep: error: {exc}", file=sys.stderr)
         return exc.code
+    except KeyboardInterrupt:
+        print(f"sweep: interrupted; the finished runs are kept in {args.out / 'runs'}: start "
+              f"it again with the same --out to run the rest", file=sys.stderr)
+        return 130
     failed = [o for o in outcomes if o.status == "failed"]
     print(f"sweep: table {args.out / 'results.csv'} ({len(outcomes)} runs, {len(failed)} failed)")
     if not args.no_plots:
