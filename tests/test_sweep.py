@@ -112,3 +112,21 @@ def test_study_files_are_checked(tmp_path):
     bad.write_text("scenario: straight_line\ngrid: {wlos_guidance.look_ahead: []}\n")
     with pytest.raises(RunError, match="non-empty list"):
         load_study(bad)
+
+
+@pytest.mark.integration
+def test_ctrl_c_stops_a_sweep_and_keeps_what_is_done(tmp_path):
+    import os
+    import signal
+    argv = [str(REPO / "scripts" / "sweep.sh"), str(_scenario(tmp_path)), "--out",
+            str(tmp_path / "s"), "--workers", "2", "--grid", "wlos_guidance.look_ahead=2.0,3.0,4.0"]
+    sweep = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                             start_new_session=True)
+    deadline = time.monotonic() + 120
+    while not list((tmp_path / "s" / "runs").glob("run_00*/bag")):
+        assert time.monotonic() < deadline, "no run started"
+        time.sleep(0.2)
+    os.killpg(sweep.pid, signal.SIGINT)          # as Ctrl-C in a terminal does
+    output, _ = sweep.communicate(timeout=60)
+    assert sweep.returncode == 130, output
+    assert "start it again with the same --out" in output and "Traceback" not in output

@@ -43,7 +43,7 @@ from typing import Any, Callable
 import yaml
 
 from usm_msgs_py.scenario import ScenarioError, parse_yaml
-from usm_msgs_py.stop_watchdog import arm_stop_watchdog
+from usm_msgs_py.stop_watchdog import arm_stop_watchdog, disarm_stop_watchdog
 
 from .run_scenario import RunError, parse_overrides
 
@@ -399,6 +399,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"sweep: error: {exc}", file=sys.stderr)
         return exc.code
     except KeyboardInterrupt:
+        # not stuck: the runners got the Ctrl-C too and stop in about 1.5 s each (their own
+        # stop watchdogs bound it); the worker threads that wait for them end with them
+        disarm_stop_watchdog()
         print(f"sweep: interrupted; the finished runs are kept in {args.out / 'runs'}: start "
               f"it again with the same --out to run the rest", file=sys.stderr)
         return 130
