@@ -61,7 +61,6 @@ import argparse
 import ctypes
 import importlib.util
 import json
-import math
 import os
 import signal
 import subprocess
@@ -74,6 +73,7 @@ from typing import Any, Callable, TextIO
 import numpy as np
 import yaml
 
+from usm_msgs_py.cli_types import seconds
 from usm_msgs_py.contract import ON_ACCEPTANCE, PUBLISHED_BY, STATUS
 from usm_msgs_py.lockstep import StampMatcher
 from usm_msgs_py.recorder_node import DEFAULT_TOPICS, recording_qos
@@ -142,26 +142,32 @@ class RunError(Exception):
 
 
 # -- parameters -------------------------------------------------------------------
+def parse_override(item: str, where: str) -> tuple[str, str, Any]:
+    """``"node.param=value"`` -> (node, param, value): the value a YAML scalar or list,
+    checked by the rules of a scenario's ``params:``; RunError (code 2) starts with ``where``."""
+    key, sep, raw = item.partition("=")
+    node, dot, param = key.partition(".")
+    if not sep or not dot or not node or not param:
+        raise RunError(f"{where}: expected NODE.PARAM=VALUE", 2)
+    if node not in NODES:
+        raise RunError(f"{where}: unknown node {node!r} (nodes: {', '.join(NODES)})", 2)
+    if not raw.strip():
+        raise RunError(f"{where}: empty value (quote a string: {key}='\"\"')", 2)
+    try:
+        value = parse_yaml(raw)
+        validate_params({node: {param: value}}, "--set")
+    except yaml.YAMLError as exc:
+        raise RunError(f"{where}: not a YAML value: {exc}", 2) from None
+    except ScenarioError as exc:          # "--set.NODE.PARAM: why": keep the why
+        raise RunError(f"{where}: {str(exc).split(': ', 1)[1]}", 2) from None
+    return node, param, value
+
+
 def parse_overrides(items: list[str]) -> dict[str, dict[str, Any]]:
-    """``["node.param=value", ...]`` -> {node: {param: value}}: values are YAML scalars
-    or lists, checked by the rules of a scenario's ``params:``."""
+    """``["node.param=value", ...]`` -> {node: {param: value}} (:func:`parse_override`)."""
     out: dict[str, dict[str, Any]] = {}
     for item in items:
-        key, sep, raw = item.partition("=")
-        node, dot, param = key.partition(".")
-        if not sep or not dot or not node or not param:
-            raise RunError(f"--set {item!r}: expected NODE.PARAM=VALUE", 2)
-        if node not in NODES:
-            raise RunError(f"--set {item!r}: unknown node {node!r} (nodes: {', '.join(NODES)})", 2)
-        if not raw.strip():
-            raise RunError(f"--set {item!r}: empty value (quote a string: {key}='\"\"')", 2)
-        try:
-            value = parse_yaml(raw)
-            validate_params({node: {param: value}}, "--set")
-        except yaml.YAMLError as exc:
-            raise RunError(f"--set {item!r}: not a YAML value: {exc}", 2) from None
-        except ScenarioError as exc:      # "--set.NODE.PARAM: why": keep the why
-            raise RunError(f"--set {item!r}: {str(exc).split(': ', 1)[1]}", 2) from None
+        node, param, value = parse_override(item, f"--set {item!r}")
         out.setdefault(node, {})[param] = value
     return out
 
@@ -743,16 +749,6 @@ def _watch(scenario: Scenario, watcher: Watcher, procs: Processes,
                   f"{t / wall:5.2f} overall", flush=True)
 
 
-def _seconds(text: str) -> float:
-    """argparse type: a finite time > 0 s."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a time in s, got {text!r}") from None
-    if not (math.isfinite(value) and value > 0.0):
-        raise argparse.ArgumentTypeError(f"must be a finite time > 0 s, got {text!r}")
-    return value
-
 
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="run_scenario.sh", description=__doc__.split("\n\n")[0],
@@ -770,9 +766,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="with --realtime: also serve the live scene to Foxglove (usm_foxglove, "
                         "ws://127.0.0.1:8765)")
     p.add_argument("--no-analysis", action="store_true", help="record only; skip the analysis")
-    p.add_argument("--startup-timeout", type=_seconds, default=60.0,
+    p.add_argument("--startup-timeout", type=seconds, default=60.0,
                    help="s wall for the graph to come up (default 60)")
-    p.add_argument("--stall-timeout", type=_seconds, default=60.0,
+    p.add_argument("--stall-timeout", type=seconds, default=60.0,
                    help="s wall without simulated-time progress before giving up (default 60)")
     return p
 

@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from usm_msgs_py.cli_types import count, seconds
 from usm_msgs_py.limits import MAX_COORDINATE
 from usm_msgs_py.scenario import ScenarioError, _path, parse_yaml
 
@@ -96,30 +97,12 @@ def _publish_latched(topic: str, msg_type: type, msg: object, timeout: float, su
 
 
 def _add_wait_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--subscribers", type=_count, default=1,
+    parser.add_argument("--subscribers", type=count, default=1,
                         help="wait until this many subscribers matched (default 1)")
-    parser.add_argument("--timeout", type=_seconds, default=10.0,
+    parser.add_argument("--timeout", type=seconds, default=10.0,
                         help="s to wait for the subscribers")
 
 
-def _count(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a whole number, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
-    return value
-
-
-def _seconds(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a time in s, got {text!r}") from None
-    if not (np.isfinite(value) and value > 0.0):
-        raise argparse.ArgumentTypeError(f"must be a finite time > 0 s, got {text!r}")
-    return value
 
 
 def _delivery(matched: int, args: argparse.Namespace) -> str:

@@ -42,10 +42,11 @@ from typing import Any, Callable
 
 import yaml
 
+from usm_msgs_py.cli_types import count
 from usm_msgs_py.scenario import ScenarioError, parse_yaml
 from usm_msgs_py.stop_watchdog import arm_stop_watchdog, disarm_stop_watchdog
 
-from .run_scenario import RunError, parse_overrides
+from .run_scenario import RunError, parse_override
 
 RUN_TIMEOUT = 3600.0          # s wall for one run before it is counted as failed
 WALL_CLOCK_METRICS = ("wall_time", "real_time_factor")   # differ between identical runs
@@ -107,13 +108,7 @@ def parse_grid(items: list[str]) -> dict[str, list[Any]]:
 
 def _checked_value(key: str, text: str, where: str) -> Any:
     """The value of ``NODE.PARAM=text``, checked as ``--set`` checks it; RunError names ``where``."""
-    try:
-        node, param = key.split(".", 1)
-        return parse_overrides([f"{key}={text}"])[node][param]
-    except ValueError:
-        raise RunError(f"{where}: expected NODE.PARAM=V1,V2,...", 2) from None
-    except RunError as exc:               # "--set 'K=V': why": keep the why
-        raise RunError(f"{where}: {str(exc).split(': ', 1)[1]}", 2) from None
+    return parse_override(f"{key}={text}", where)[2]
 
 
 def grid_runs(grid: dict[str, list[Any]], repeat: int = 1) -> list[Run]:
@@ -348,25 +343,15 @@ def read_results(path: Path) -> list[dict[str, str]]:
 
 
 # -- command line ------------------------------------------------------------------------
-def _count(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a whole number, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
-    return value
-
-
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="sweep.sh", description=__doc__.split("\n\n")[0],
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("scenario", nargs="?", help="scenario YAML file or shipped name")
     p.add_argument("--study", type=Path, help="a study file instead of SCENARIO and --grid")
     p.add_argument("--grid", action="append", default=[], metavar="NODE.PARAM=V1,V2,...")
-    p.add_argument("--repeat", type=_count, default=None, help="runs per grid point (1)")
+    p.add_argument("--repeat", type=count, default=None, help="runs per grid point (1)")
     p.add_argument("--out", type=Path, required=True, help="sweep folder (reused to resume)")
-    p.add_argument("--workers", type=_count, default=1, help="runs at a time (1)")
+    p.add_argument("--workers", type=count, default=1, help="runs at a time (1)")
     p.add_argument("--ray", metavar="ADDRESS", default=None,
                    help="run on a Ray cluster (ADDRESS of its head, or 'local' for one here)")
     p.add_argument("--keep-bags", action="store_true", help="with --ray: bring the bags back")

@@ -41,6 +41,7 @@ from PIL import Image, ImageDraw  # noqa: E402
 from scipy.spatial.transform import Rotation  # noqa: E402
 
 from usm_msgs_py.bag import BagError  # noqa: E402
+from usm_msgs_py.cli_types import positive  # noqa: E402
 from usm_msgs_py.scenario import Scenario, ScenarioError  # noqa: E402
 from usm_msgs_py.stop_watchdog import arm_stop_watchdog  # noqa: E402
 
@@ -287,22 +288,13 @@ def _size(text: str) -> tuple[int, int]:
     return w, h
 
 
-def _positive(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not (math.isfinite(value) and value > 0.0):
-        raise argparse.ArgumentTypeError(f"must be > 0, got {text!r}")
-    return value
-
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="render.sh", description=__doc__.split("\n\n")[0])
     p.add_argument("source", type=Path, help="run folder (with bag/ and params/) or a bag")
     p.add_argument("--out", type=Path, required=True, help="video file (.mp4), or .png with --still")
     p.add_argument("--camera", choices=sorted(CAMERAS), default="follow")
-    p.add_argument("--speed", type=_positive, default=4.0, help="simulated s per video s (4)")
+    p.add_argument("--speed", type=positive, default=4.0, help="simulated s per video s (4)")
     p.add_argument("--fps", type=int, choices=range(1, 121), metavar="FPS", default=30)
     p.add_argument("--from", dest="start", type=float, default=None, help="first time shown, s")
     p.add_argument("--to", dest="end", type=float, default=None, help="last time shown, s")
