@@ -78,7 +78,8 @@ class FoxgloveNode(Node):
         print(f"usm_foxglove: open Foxglove and connect to {self.url}", flush=True)
 
     def on_description(self, msg: String) -> None:
-        self.robot, self.frames = RobotScene(msg.data), TfFrames(msg.data)
+        self.frames = TfFrames(msg.data)
+        self.robot = RobotScene(self.frames.kin, msg.data)      # one kinematic model for both
 
     def on_obstacles(self, msg: MarkerArray) -> None:
         try:

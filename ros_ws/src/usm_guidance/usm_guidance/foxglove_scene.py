@@ -48,10 +48,10 @@ def _entity(name: str, stamp_ns: int, **primitives) -> fg.SceneEntity:
 
 
 class RobotScene:
-    """The robot's entities for a state, from its URDF."""
+    """The robot's entities for a state, from its URDF and its kinematic model."""
 
-    def __init__(self, urdf: str) -> None:
-        self.kin = UsmKinematics(urdf)
+    def __init__(self, kin: UsmKinematics, urdf: str) -> None:
+        self.kin = kin
         self.cylinders = link_cylinders(urdf)
 
     def update(self, stamp_ns: int, position: np.ndarray, quat_xyzw: np.ndarray, q: np.ndarray,
