@@ -74,6 +74,7 @@ eq. 2.4).  Pure: no rclpy.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -83,10 +84,13 @@ from usm_msgs_py.limits import MAX_COORDINATE
 from usm_motion_control.chains import chain_of_frame, solve_split
 from usm_motion_control.joint_integration import integrate_joint_reference
 from usm_motion_control.kinematics import UsmKinematics
-from usm_motion_control.tasks import PositionNormTask, TaskTerms
+from usm_motion_control.set_based import solve_set_based
+from usm_motion_control.tasks import JointTask, PositionNormTask, TaskTerms
 
 from .ca_activation import CapObservation, update_active_set
+from .deadlock import DeadlockParams, ProgressMonitor, plan_detour
 from .obstacle_distance import NO_OBSTACLE, ClosestPoint, ObstacleSet
+from .whole_body import clearance_task, joint_limit_tasks, link_clearances, min_body_distance
 
 DIRECTIONAL_FRAME = "end_effector"
 DEFAULT_CAPS = ("cap_head", "cap_base", "cap_tail")
@@ -104,15 +108,36 @@ class CapParams:
     k_ca: float = 1.0
 
 
+CA_METHODS = ("caps", "whole_body")
+
+
+@dataclass(frozen=True)
+class WholeBodyParams:
+    """``ca_method: whole_body`` (:mod:`usm_guidance.whole_body`)."""
+    d_min: float = 0.15                 # m, minimum link-capsule clearance (skin to surface)
+    k_clearance: float = 1.0            # 1/s, gain K of the clearance set tasks
+    influence: float = 1.5              # m, links farther than this from a part get no task
+    joint_margin: float = 0.05          # rad, joint-limit set tasks keep this inside the limits
+    k_joint_limit: float = 2.0          # 1/s
+    posture_gain: float = 0.2           # 1/s, lowest task: joints back to straight
+    deadlock: DeadlockParams = DeadlockParams()
+
+
 @dataclass(frozen=True)
 class CaParams:
     caps: tuple[CapParams, ...] = tuple(CapParams(n) for n in DEFAULT_CAPS)
+    method: str = "caps"                # CA_METHODS: the thesis's CAPs, or the whole body
     k_dir: float = 1.0                  # 1/s, directional task gain K_dir
     max_linear_speed: float = 0.4       # m/s, cap of the directional rate and of ||v_b||
     max_angular_speed: float = 0.5      # rad/s, cap of ||w_b||
     goal_tolerance: float = 0.2         # m, end-effector to goal
     goal_clearance: float = 1.0         # m, a goal closer than this to an obstacle is rejected
     ca_per_part: bool = False           # one CA task per CAP and obstacle part (see module doc)
+    whole_body: WholeBodyParams = WholeBodyParams()
+
+    def __post_init__(self) -> None:
+        if self.method not in CA_METHODS:
+            raise ValueError(f"ca_method must be one of {', '.join(CA_METHODS)}, got {self.method!r}")
 
 
 class ObstacleClearanceTask:
@@ -157,11 +182,17 @@ class CaCommand:
     distance_to_goal: float = math.nan
     goal_reached: bool = False
     speed_scale: float = 1.0       # the common factor s applied to zeta
+    body_distance: float = math.inf  # m, smallest link-capsule clearance (whole_body)
+    frozen: tuple[str, ...] = ()   # set-based tasks frozen this tick (whole_body)
+    deadlocks: int = 0             # deadlocks detected so far (whole_body)
+    escapes: int = 0               # detours completed so far (whole_body)
+    target: np.ndarray | None = None  # what the directional task drives to: a sub-goal or the goal
 
     @property
     def active_tasks(self) -> list[str]:
-        """Names of the CAPs whose CA task is active, in priority order."""
-        return [name for name, state in self.caps.items() if state.active]
+        """Names of the CAPs whose CA task is active, in priority order; with
+        ``whole_body``, the frozen set-based tasks."""
+        return [name for name, state in self.caps.items() if state.active] + list(self.frozen)
 
 
 def speed_scale(zeta: np.ndarray, max_linear: float, max_angular: float,
@@ -193,6 +224,12 @@ class CaPlanner:
         self.goal: np.ndarray | None = None
         self.active: dict[str, bool] = {}
         self.q_ref: np.ndarray | None = None
+        # whole_body: simulated time, the deadlock monitor and the detour being followed
+        self.time = 0.0
+        self.monitor = ProgressMonitor(params.whole_body.deadlock)
+        self.detour: list[np.ndarray] = []
+        self.deadlocks = 0
+        self.escapes = 0
 
     # -- inputs --------------------------------------------------------------------
     def goal_problem(self, goal: np.ndarray, obstacles: ObstacleSet | None = None) -> str | None:
@@ -218,15 +255,22 @@ class CaPlanner:
         if problem is not None:
             raise GoalRejected(problem)
         self.goal = np.asarray(goal, dtype=float).reshape(3).copy()
+        self._forget_detour()
 
     def clear_goal(self) -> None:
         self.goal = None
+        self._forget_detour()
+
+    def _forget_detour(self) -> None:
+        self.detour = []
+        self.monitor.reset()
 
     def set_obstacles(self, obstacles: ObstacleSet) -> None:
         """New obstacles; a goal that is no longer valid among them is dropped (GoalRejected)."""
         problem = None if self.goal is None else self.goal_problem(self.goal, obstacles)
         self.obstacles = obstacles
         self.active = {}
+        self._forget_detour()
         if problem is not None:
             self.goal = None
             raise GoalRejected(f"goal dropped with the new obstacles: {problem}")
@@ -256,6 +300,8 @@ class CaPlanner:
             return self._with_caps(hold, closest, math.nan, False, 1.0)
 
         distance_to_goal = float(np.linalg.norm(kin.position(DIRECTIONAL_FRAME) - self.goal))
+        if p.method == "whole_body":
+            return self._step_whole_body(closest, distance_to_goal, dt)
         observations = {key: CapObservation(c.distance, kin.position(cap.name),
                                             c.point_on_obstacle, cap.r_o)
                         for cap in p.caps for key, c in candidates[cap.name]}
@@ -280,6 +326,53 @@ class CaPlanner:
         return self._with_caps(CaCommand(zeta[:6].copy(), self.q_ref.copy(), qdot),
                                closest, distance_to_goal, False, s)
 
+    def _step_whole_body(self, closest: dict[str, ClosestPoint], distance_to_goal: float,
+                         dt: float) -> CaCommand:
+        """Set-based whole-body clearance and joint limits above the directional task and a
+        posture task (:mod:`usm_guidance.whole_body`), with deadlock escape
+        (:mod:`usm_guidance.deadlock`)."""
+        kin, p, wb = self.kin, self.params, self.params.whole_body
+        self.time += dt
+        body = min_body_distance(kin, self.obstacles)
+        if distance_to_goal <= p.goal_tolerance:
+            self._forget_detour()
+            return self._with_caps(CaCommand(np.zeros(6), self.q_ref.copy(), np.zeros(kin.n_joints),
+                                             body_distance=body), closest, distance_to_goal, True, 1.0)
+        ee = kin.position(DIRECTIONAL_FRAME)
+        while self.detour and np.linalg.norm(ee - self.detour[0]) <= wb.deadlock.waypoint_tolerance:
+            self.detour.pop(0)
+            if not self.detour:
+                self.escapes += 1
+                self.monitor.reset()
+        target = self.detour[0] if self.detour else self.goal
+        to_target = float(np.linalg.norm(ee - target))
+
+        columns = np.arange(6 + kin.n_joints)
+        sets = [clearance_task(kin, c, wb.d_min, wb.k_clearance)
+                for c in link_clearances(kin, self.obstacles, wb.influence)]
+        sets += joint_limit_tasks(kin, self.q_ref, wb.joint_margin, wb.k_joint_limit)
+        k_dir = min(p.k_dir, p.max_linear_speed / max(to_target, 1e-9))
+        equality = [PositionNormTask(DIRECTIONAL_FRAME, target, 0.0, k_dir).terms(kin, columns),
+                    JointTask(kin.joint_names, np.zeros(kin.n_joints), wb.posture_gain
+                              ).terms(kin, columns)]
+        solution = solve_set_based(sets, equality, len(columns))
+        frozen = tuple(sets[i].name for i, _ in solution.frozen)
+
+        clearance_frozen = any(not name.startswith("joint_") for name in frozen)
+        if self.monitor.update(self.time, to_target, clearance_frozen):
+            self.deadlocks += 1
+            path = plan_detour(self.obstacles, ee, self.goal, wb.deadlock)
+            self.detour = path[:-1] if path else []
+
+        zeta = solution.zeta
+        s = speed_scale(zeta, p.max_linear_speed, p.max_angular_speed, kin.velocity_limit)
+        zeta = s * zeta
+        self.q_ref, qdot = integrate_joint_reference(self.q_ref, zeta[6:], dt, kin.lower, kin.upper)
+        cmd = CaCommand(zeta[:6].copy(), self.q_ref.copy(), qdot, body_distance=body,
+                        frozen=frozen, deadlocks=self.deadlocks, escapes=self.escapes,
+                        target=target.copy())
+        return self._with_caps(cmd, closest, distance_to_goal, False, s)
+
     def _with_caps(self, cmd: CaCommand, closest: dict[str, ClosestPoint], distance_to_goal: float,
                    reached: bool, scale: float) -> CaCommand:
         caps = {cap.name: CapState(closest[cap.name].distance, self.kin.position(cap.name),
@@ -287,4 +380,6 @@ class CaPlanner:
                                    any(on for key, on in self.active.items()
                                        if key == cap.name or key.startswith(cap.name + "/")))
                 for cap in self.params.caps}
-        return CaCommand(cmd.twist, cmd.q_ref, cmd.qdot_ref, caps, distance_to_goal, reached, scale)
+        return dataclasses.replace(cmd, caps=caps, distance_to_goal=distance_to_goal,
+                                   goal_reached=reached, speed_scale=scale,
+                                   deadlocks=self.deadlocks, escapes=self.escapes)

@@ -35,7 +35,12 @@ held: every tick is answered, the simulator never waits for this node.
 Parameters (see the ``declare`` calls): ``caps``, ``r_o``, ``k_ca`` (defaults
 of every CAP), ``<cap>.r_o`` and ``<cap>.k_ca`` (per-CAP overrides, e.g.
 ``cap_head.r_o``), ``k_dir``, ``max_linear_speed``, ``max_angular_speed``,
-``goal_tolerance``, ``wait_for_goal``, ``ca_per_part``.  The algorithm is
+``goal_tolerance``, ``wait_for_goal``, ``ca_per_part``, ``ca_method`` and the
+``whole_body`` ones (``d_min``, ``k_clearance``, ``influence``, ``joint_margin``,
+``k_joint_limit``, ``posture_gain``, ``deadlock_window``,
+``deadlock_min_progress``, ``detour_clearance``); with ``whole_body`` the
+status also has ``body_distance``, ``deadlocks``, ``escapes`` and ``target``
+(the directional task's current sub-goal or goal).  The algorithm is
 :mod:`usm_guidance.ca_planner`.
 """
 from __future__ import annotations
@@ -59,7 +64,9 @@ from usm_msgs_py.convert import (finite, joint_state_ordered, joint_state_to_msg
                                  twist_stamped_to_msg, vector3_from_msg)
 from usm_msgs_py.node_tools import declare, run_node
 
-from .ca_planner import DEFAULT_CAPS, CaCommand, CaParams, CapParams, CaPlanner, GoalRejected
+from .ca_planner import (DEFAULT_CAPS, CaCommand, CaParams, CapParams, CaPlanner,
+                         GoalRejected, WholeBodyParams)
+from .deadlock import DeadlockParams
 from .obstacle_distance import ObstacleSet
 
 NODE_NAME = "ca_planner"
@@ -99,7 +106,36 @@ class CaPlannerNode(LockstepNode):
             ca_per_part=declare(self, "ca_per_part", False,
                                 "one CA task per CAP and obstacle part instead of one per CAP "
                                 "to the closest point (extension for concave corners; "
-                                "usm_guidance.ca_planner)"))
+                                "usm_guidance.ca_planner)"),
+            method=declare(self, "ca_method", "caps",
+                           "caps: the thesis's CA tasks on the CAPs (section 4.2.1); whole_body: "
+                           "set-based clearance of every link capsule and the joint limits, "
+                           "with deadlock escape (usm_guidance.whole_body)"),
+            whole_body=WholeBodyParams(
+                d_min=declare(self, "d_min", 0.15, "whole_body: minimum link clearance, skin to "
+                              "obstacle surface, m", 0.0, 10.0),
+                k_clearance=declare(self, "k_clearance", 1.0,
+                                    "whole_body: gain of the clearance set tasks, 1/s", 0.01, 50.0),
+                influence=declare(self, "influence", 1.5, "whole_body: links farther than this "
+                                  "from an obstacle part get no clearance task, m", 0.01, 20.0),
+                joint_margin=declare(self, "joint_margin", 0.05, "whole_body: joint-limit set "
+                                     "tasks keep the joints this far inside their limits, rad",
+                                     0.0, 1.0),
+                k_joint_limit=declare(self, "k_joint_limit", 2.0,
+                                      "whole_body: gain of the joint-limit set tasks, 1/s",
+                                      0.01, 50.0),
+                posture_gain=declare(self, "posture_gain", 0.2, "whole_body: gain of the lowest "
+                                     "task, joints back to straight, 1/s", 0.0, 10.0),
+                deadlock=DeadlockParams(
+                    window=declare(self, "deadlock_window", 15.0, "whole_body: a deadlock is "
+                                   "this long with clearance tasks active and no progress, s",
+                                   1.0, 600.0),
+                    min_progress=declare(self, "deadlock_min_progress", 0.3,
+                                         "whole_body: progress towards the target that is not a "
+                                         "deadlock, m", 0.01, 10.0),
+                    clearance=declare(self, "detour_clearance", 0.6, "whole_body: free radius "
+                                      "around the detour roadmap's nodes and edges, m",
+                                      0.05, 10.0))))
         self.wait_for_goal = declare(
             self, "wait_for_goal", False,
             "do not answer the first state before a goal has been received and judged "
@@ -248,6 +284,11 @@ class CaPlannerNode(LockstepNode):
         values |= {"distance_to_goal": f"{cmd.distance_to_goal:.6f}",
                    "goal_reached": str(cmd.goal_reached).lower(),
                    "speed_scale": f"{cmd.speed_scale:.6f}"}
+        if self.params.method == "whole_body":
+            values |= {"body_distance": f"{cmd.body_distance:.6f}", "deadlocks": str(cmd.deadlocks),
+                       "escapes": str(cmd.escapes)}
+            if cmd.target is not None:
+                values["target"] = ",".join(f"{x:.6f}" for x in cmd.target)
         if self.planner.goal is not None:
             values["goal"] = ",".join(f"{x:.6f}" for x in self.planner.goal)
         return self.status(stamp, values, message)

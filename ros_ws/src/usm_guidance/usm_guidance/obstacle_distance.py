@@ -79,6 +79,16 @@ NO_OBSTACLE = ClosestPoint(math.inf, np.full(3, math.nan), -1)
 
 
 @dataclass(frozen=True)
+class CapsulePair:
+    """One capsule against one primitive: ``closest`` (capsule skin to surface, signed),
+    the closest point of the capsule's axis (world) and its SDF value (distance + radius)."""
+    capsule: int
+    closest: ClosestPoint
+    axis_point: np.ndarray
+    axis_distance: float
+
+
+@dataclass(frozen=True)
 class _Shapes:
     """All primitives of one kind, as arrays: centres (P, 3), rotations (P, 3, 3; columns
     the local axes in world), sizes (P, k: sphere R; box half edges; cylinder R, H) and
@@ -209,23 +219,35 @@ class ObstacleSet:
         for a compound obstacle the minimum over its parts."""
         return min(self.closest_parts(point), key=lambda c: c.distance, default=NO_OBSTACLE)
 
+    def capsule_pairs(self, a: np.ndarray, b: np.ndarray,
+                      radius: float | np.ndarray) -> list[CapsulePair]:
+        """Every (capsule, primitive) pair: capsule k is a[k]-b[k] (M x 3 arrays, world)
+        swept by ``radius`` (one, or one per capsule); signed distance, closest surface
+        point and the closest point of the capsule's axis (module docstring). Ordered by
+        capsule, then by primitive kind (box, cylinder, sphere)."""
+        a, b = np.atleast_2d(np.asarray(a, float)), np.atleast_2d(np.asarray(b, float))
+        r = np.broadcast_to(np.asarray(radius, float), (len(a),))
+        pairs: list[CapsulePair] = []
+        for shapes in self._shapes:
+            # every (capsule, shape) pair of this kind, searched together
+            seg, shape = np.divmod(np.arange(len(a) * len(shapes.obstacle)), len(shapes.obstacle))
+            d, surface, t = _segment_minimum(shapes, shape, a[seg], b[seg])
+            axis = a[seg] + t[:, None] * (b[seg] - a[seg])
+            pairs += [CapsulePair(int(seg[k]), ClosestPoint(float(d[k] - r[seg[k]]), surface[k],
+                                                            int(shapes.obstacle[shape[k]])),
+                                  axis[k], float(d[k])) for k in range(len(seg))]
+        pairs.sort(key=lambda pair: pair.capsule)
+        return pairs
+
     def capsules_closest(self, a: np.ndarray, b: np.ndarray,
                          radius: float | np.ndarray) -> list[ClosestPoint]:
         """For each capsule a[k]-b[k] (M x 3 arrays, world) swept by ``radius`` (one, or
         one per capsule), the closest obstacle point and the signed distance (module
         docstring)."""
-        a, b = np.atleast_2d(np.asarray(a, float)), np.atleast_2d(np.asarray(b, float))
-        r = np.broadcast_to(np.asarray(radius, float), (len(a),))
-        best = [NO_OBSTACLE] * len(a)
-        for shapes in self._shapes:
-            # every (capsule, shape) pair of this kind, searched together
-            seg, shape = np.divmod(np.arange(len(a) * len(shapes.obstacle)), len(shapes.obstacle))
-            d, surface = _segment_minimum(shapes, shape, a[seg], b[seg])
-            for k in range(len(seg)):
-                row = seg[k]
-                if d[k] - r[row] < best[row].distance:
-                    best[row] = ClosestPoint(float(d[k] - r[row]), surface[k],
-                                             int(shapes.obstacle[shape[k]]))
+        best = [NO_OBSTACLE] * len(np.atleast_2d(a))
+        for pair in self.capsule_pairs(a, b, radius):
+            if pair.closest.distance < best[pair.capsule].distance:
+                best[pair.capsule] = pair.closest
         return best
 
     def capsule_closest(self, a: Sequence[float], b: Sequence[float],
@@ -244,10 +266,10 @@ class ObstacleSet:
 
 
 def _segment_minimum(shapes: _Shapes, shape: np.ndarray, a: np.ndarray, b: np.ndarray
-                     ) -> tuple[np.ndarray, np.ndarray]:
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """min over t in [0, 1] of the SDF of shape[k] at a[k] + t (b[k] - a[k]), for K pairs at
-    once: the minima (K,) and their surface points (K, 3). Bracketing search (module
-    docstring)."""
+    once: the minima (K,), their surface points (K, 3) and the minimising t (K,).
+    Bracketing search (module docstring)."""
     k, n = len(a), _SAMPLES
     lo, hi = np.zeros(k), np.ones(k)
     rows = np.arange(k)
@@ -259,4 +281,4 @@ def _segment_minimum(shapes: _Shapes, shape: np.ndarray, a: np.ndarray, b: np.nd
         step = (hi - lo) / (n - 1)
         lo, hi = np.maximum(best - step, 0.0), np.minimum(best + step, 1.0)
     d, surface = shapes.sdf((a + best[:, None] * (b - a))[:, None, :], shape)
-    return d[:, 0], surface[:, 0]
+    return d[:, 0], surface[:, 0], best

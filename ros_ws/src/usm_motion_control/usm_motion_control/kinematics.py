@@ -20,6 +20,8 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pinocchio as pin
 
+from .urdf_geometry import LinkCylinder, link_cylinders
+
 _JOINT = re.compile(r"^joint_(\d+)$")
 
 
@@ -34,7 +36,8 @@ class UsmKinematics:
     Attributes: ``joint_names`` (canonical order), ``lower``/``upper`` joint
     limits (rad), ``velocity_limit`` (rad/s), ``thruster_names`` and
     ``max_thrust`` (N, symmetric saturation) in description order,
-    ``cap_names``, ``frame_names`` (every named frame).
+    ``cap_names``, ``frame_names`` (every named frame), ``link_cylinders``
+    (the links' collision cylinders, :mod:`usm_motion_control.urdf_geometry`).
     """
 
     def __init__(self, urdf: str) -> None:
@@ -67,6 +70,7 @@ class UsmKinematics:
         for name in self.thruster_names + self.cap_names:
             if name not in self._frame_ids:
                 raise ValueError(f"URDF names frame {name!r} as a thruster or CAP, but has no such link")
+        self.link_cylinders: list[LinkCylinder] = link_cylinders(urdf)
         self._q = pin.neutral(self.model)
         self.update(np.zeros(3), np.array([0.0, 0.0, 0.0, 1.0]), np.zeros(self.n_joints))
 
@@ -139,6 +143,16 @@ class UsmKinematics:
         world axes implicit).
         """
         return self._jacobian(frame, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)[:3]
+
+    def point_jacobian(self, frame: str, point: np.ndarray) -> np.ndarray:
+        """3 x (6+n): zeta -> world velocity of the world ``point`` carried by ``frame``'s body.
+
+        v_p = v_o + w x (p - p_o): J = J_pos - [p - p_o]_x J_w, with J_pos and the
+        angular rows J_w of the frame in world axes (eq. 4.12 at a moving point).
+        """
+        J = self._jacobian(frame, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+        r = np.asarray(point, dtype=float) - self.data.oMf[self.frame_id(frame)].translation
+        return J[:3] - np.cross(r, J[3:].T).T
 
     def position_jacobian_joints(self, frame: str) -> np.ndarray:
         """The joint-only columns of J_pos, eq. 4.13, 3 x n: world velocity of
