@@ -257,3 +257,42 @@ def test_per_part_tasks_push_a_cap_out_of_a_concave_corner(kin):
     for c in parts:
         J = ObstacleClearanceTask("cap_head", c, 1.0, 1.0).terms(kin, np.arange(14)).jacobian[0]
         assert J @ zeta == pytest.approx(cmd.speed_scale * 0.4, abs=1e-6)   # K_CA (R_o - 0.6)
+
+
+def run_whole_body(kin, scenario_name, duration, dt=0.05):
+    """A shipped scenario with ca_method whole_body and perfect tracking: (reached, t,
+    smallest link clearance, last command)."""
+    from usm_sim.scenarios import open_scenario
+    scenario = open_scenario(scenario_name)
+    planner = CaPlanner(kin, CaParams(method="whole_body"), ObstacleSet(scenario.obstacles))
+    planner.set_goal(np.array(scenario.goal, float))
+    position, rot, q = np.array(scenario.initial.position, float), Rotation.identity(), \
+        np.zeros(kin.n_joints)
+    body = math.inf
+    for k in range(int(duration / dt)):
+        cmd = planner.step(position, rot.as_quat(), q, dt)
+        body = min(body, cmd.body_distance)
+        if cmd.goal_reached:
+            return True, k * dt, body, cmd
+        position, rot, q = (position + rot.apply(cmd.twist[:3]) * dt,
+                            rot * Rotation.from_rotvec(cmd.twist[3:] * dt), cmd.q_ref)
+    return False, duration, body, cmd
+
+
+def test_whole_body_passes_between_the_beams_of_the_cage(kin):
+    reached, t, body, cmd = run_whole_body(kin, "cage", 60.0)
+    assert reached and t < 40.0
+    assert body >= 0.15 - 0.01                  # d_min, to the integration step
+    assert cmd.deadlocks == 0
+
+
+def test_whole_body_escapes_the_trap(kin):
+    reached, t, body, cmd = run_whole_body(kin, "trap", 200.0)
+    assert reached
+    assert cmd.deadlocks >= 1 and cmd.escapes >= 1
+    assert body > 0.1
+
+
+def test_unknown_ca_method_is_named():
+    with pytest.raises(ValueError, match="ca_method must be one of caps, whole_body"):
+        CaParams(method="everything")

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from .metrics import (CONVERGENCE_BAND, GOAL_TOLERANCE, actuation_integral,
-                      goal_metrics, link_capsules, path_metrics, polyline_distance,
+                      contact_entries, goal_metrics, path_metrics, polyline_distance,
                       real_time, reversal_times, total_variation_rate)
 from .reader import RunData
 
@@ -27,7 +27,8 @@ METRIC_KEYS = ("path_deviation_integral", "thruster_actuation_integral", "satura
                "thrust_total_variation", "steady_state_path_error",
                "steady_state_crab_angle",
                "max_path_error_after_convergence", "convergence_time", "final_distance_to_goal",
-               "time_to_goal", "min_cap_distance", "min_body_distance", "contacts", "sim_time",
+               "time_to_goal", "min_cap_distance", "min_body_distance", "contacts",
+               "capsule_contacts", "deadlocks", "escapes", "sim_time",
                "wall_time", "real_time_factor")
 
 
@@ -90,6 +91,13 @@ def _ca_status(run: RunData, ev: Evaluation) -> None:
                     pass
     for task in sorted(tasks):
         ev.active_spans[task] = _spans(t, np.array([task in a for a in per_sample]))
+    for key in ("deadlocks", "escapes"):            # ca_method whole_body: running counts
+        counts = [s.values[key] for s in samples if key in s.values]
+        if counts:
+            try:
+                ev.metrics[key] = int(counts[-1])
+            except ValueError:
+                pass
 
 
 def _contacts(run: RunData) -> int | None:
@@ -137,13 +145,12 @@ def evaluate(run: RunData, band: float = CONVERGENCE_BAND,
         obstacles = None
         if run.obstacles:
             from usm_guidance.obstacle_distance import ObstacleSet
+            from usm_guidance.whole_body import min_body_distance
             obstacles = ObstacleSet(run.obstacles)
-        capsules = link_capsules(run.urdf)
         ee = np.zeros((len(t), 3))
         caps = {name: np.zeros((len(t), 3)) for name in kin.cap_names}
         dists = {name: np.zeros(len(t)) for name in kin.cap_names}
         body = np.full(len(t), np.inf)
-        radii = np.array([c.radius for c in capsules])
         for k in range(len(t)):
             kin.update(run.base_position[k], run.base_quat[k], q[k])
             ee[k] = kin.position("end_effector")
@@ -151,16 +158,15 @@ def evaluate(run: RunData, band: float = CONVERGENCE_BAND,
                 caps[name][k] = kin.position(name)
                 if obstacles is not None:
                     dists[name][k] = obstacles.closest(caps[name][k]).distance
-            if obstacles is not None and capsules:
-                poses = [kin.pose(c.link) for c in capsules]
-                a = np.array([p + R @ c.a for c, (R, p) in zip(capsules, poses)])
-                b = np.array([p + R @ c.b for c, (R, p) in zip(capsules, poses)])
-                body[k] = min(c.distance for c in obstacles.capsules_closest(a, b, radii))
+            if obstacles is not None:
+                body[k] = min_body_distance(kin, obstacles)
         ev.cap_t, ev.cap_positions = t, caps
         if obstacles is not None:
             ev.cap_distances = dists
             m["min_cap_distance"] = {n: float(np.min(d)) for n, d in dists.items()}
-            m["min_body_distance"] = float(np.min(body)) if capsules else None
+            if kin.link_cylinders:
+                m["min_body_distance"] = float(np.min(body))
+                m["capsule_contacts"] = contact_entries(body)
         if run.goal is not None:
             final, when = goal_metrics(t, np.linalg.norm(ee - run.goal, axis=1), goal_tolerance)
             m.update(final_distance_to_goal=final, time_to_goal=when)
@@ -204,6 +210,11 @@ def null_reasons(run: RunData, metrics: dict[str, Any]) -> dict[str, str]:
         "min_cap_distance": [odom, model, obstacles],
         "min_body_distance": [odom, model, obstacles],
         "contacts": ["no contact count in the simulator's /usm/status"],
+        "capsule_contacts": [odom, model, obstacles],
+        "deadlocks": ["no deadlock count in the CA planner's /usm/status (ca_method whole_body "
+                      "reports it)"],
+        "escapes": ["no escape count in the CA planner's /usm/status (ca_method whole_body "
+                    "reports it)"],
         "sim_time": [odom if clock else None],
         "wall_time": [clock],
         "real_time_factor": [clock],

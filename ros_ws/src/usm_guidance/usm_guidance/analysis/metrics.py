@@ -34,8 +34,14 @@ over the recorded samples):
   the nearest obstacle surface (sigma of eq. 4.16), m.
 * ``min_body_distance``: the minimum over the run and over the links of the
   distance from the link capsule (centre line of the link's collision
-  cylinder swept by its radius, from the recorded URDF) to the nearest
-  obstacle, m; negative is penetration.
+  cylinder swept by its radius, from the recorded URDF;
+  :func:`usm_guidance.whole_body.min_body_distance`) to the nearest
+  obstacle, m; negative is penetration. ``capsule_contacts``: how many times
+  that distance went below 0 (``contact_entries``): contacts counted with a
+  geometry whose round ends cannot hide a penetration, unlike the
+  simulator's flat-ended cylinder geoms (``contacts``).
+* ``deadlocks``, ``escapes``: with ``ca_method: whole_body``, the CA
+  planner's counts at the end of the run (:mod:`usm_guidance.deadlock`).
 * ``sim_time``: simulated time covered by ``/clock``; ``wall_time``: wall
   time of the same span from the bag timestamps, from the last ``/clock``
   carrying the first time (the lockstep simulator repeats t_0 while the
@@ -51,7 +57,6 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from usm_motion_control.urdf_geometry import link_cylinders
 
 CONVERGENCE_BAND = 0.1       # m
 GOAL_TOLERANCE = 0.2         # m
@@ -167,23 +172,10 @@ def goal_metrics(t: np.ndarray, distance: np.ndarray,
     return float(distance[-1]), (float(t[within[0]]) if len(within) else None)
 
 
-@dataclass(frozen=True)
-class LinkCapsule:
-    """A link's collision cylinder as a capsule: segment in the link frame, radius."""
-    link: str
-    a: np.ndarray
-    b: np.ndarray
-    radius: float
-
-
-def link_capsules(urdf: str) -> list[LinkCapsule]:
-    """Capsules of every link with a cylinder collision geometry in the URDF.
-
-    The segment is the cylinder's axis
-    (:meth:`usm_motion_control.urdf_geometry.LinkCylinder.axis_segment`); radius =
-    the cylinder radius.
-    """
-    return [LinkCapsule(c.link, *c.axis_segment(), c.radius) for c in link_cylinders(urdf)]
+def contact_entries(distance: np.ndarray) -> int:
+    """How many times a clearance series goes from >= 0 to < 0 (a first sample < 0 counts)."""
+    inside = np.asarray(distance) < 0.0
+    return int(np.count_nonzero(inside[1:] & ~inside[:-1]) + (1 if len(inside) and inside[0] else 0))
 
 
 def real_time(clock: np.ndarray, clock_log: np.ndarray) -> tuple[float | None, float | None, float | None]:
