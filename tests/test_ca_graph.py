@@ -205,3 +205,24 @@ def test_goal_too_close_is_rejected_and_robot_stays_put(ros_env, tmp_path):
     # missing from the start, however slow discovery was
     for node in ("usm_sim", "ca_planner", "dynamic_controller", "thrust_allocation"):
         assert run.status_of(node)[0].t == 0.0, node
+
+
+def test_survey_with_obstacle_filters_the_path_following_commands(ros_env, tmp_path):
+    """Path following among obstacles, every node a process: the runner puts the CA planner
+    between the guidance and the dynamic controller (remapped /usm/nominal/* commands); the
+    body clears the cylinder on the line and the base is back on the line after it."""
+    from usm_guidance.analysis.reader import read_run
+    spec = yaml.safe_load((scenarios_dir() / "survey_with_obstacle.yaml").read_text())
+    spec.update(name="survey_short", duration=36.0)
+    scenario = tmp_path / "survey_short.yaml"
+    scenario.write_text(yaml.safe_dump(spec))
+    m = run_scenario(ros_env, scenario, tmp_path / "run")
+    assert m["contacts"] == 0 and m["capsule_contacts"] == 0
+    assert m["min_body_distance"] >= 0.10, m["min_body_distance"]
+    run = read_run(tmp_path / "run" / "bag")
+    assert run.base_position[-1][0] > 15.0                      # past the cylinder at x = 10
+    assert np.hypot(run.base_position[-1][1], run.base_position[-1][2] + 5.0) < 0.1
+    actives = [s.values.get("active_tasks", "") for s in run.status_of("ca_planner")]
+    assert any("obstacle_0" in a for a in actives)             # the filter had to act
+    wlos_log = (tmp_path / "run" / "wlos_guidance.log").read_text()
+    assert "wlos_guidance:/usm/cmd_vel:=/usm/nominal/cmd_vel" in wlos_log

@@ -87,10 +87,13 @@ def test_release_waits_for_a_recorded_message_of_every_publisher():
     for its publisher only when one node of the mode publishes it (all but /usm/status)."""
     from usm_msgs_py import contract
     Report = run_scenario.RecorderReport
-    for mode, controllers in run_scenario.CONTROLLERS.items():
-        started = [run_scenario.RECORDER, run_scenario.SIM, *controllers]
-        topics = [t for n in started for t in contract.PUBLISHED_BY[n] if t != contract.STATUS]
-        assert len(topics) == len(set(topics)), mode
+    graphs = [run_scenario.Graph(c, {}) for c in run_scenario.CONTROLLERS.values()]
+    graphs.append(run_scenario.Graph(run_scenario.FILTERED_PATH_FOLLOWING,
+                                     run_scenario.FILTER_REMAPS))
+    for graph in graphs:
+        started = [run_scenario.RECORDER, run_scenario.SIM, *graph.controllers]
+        topics = [t for n in started for t in graph.published_by(n) if t != contract.STATUS]
+        assert len(topics) == len(set(topics)), graph.controllers
     started = [run_scenario.RECORDER, run_scenario.SIM, *run_scenario.CONTROLLERS["collision_avoidance"]]
     recorded = {t: 3 for t in contract.TOPICS}
     everyone = frozenset(started)
@@ -410,3 +413,23 @@ def test_bag_holds_the_path_in_effect_after_the_sender_left(ros_env, nodes, tmp_
     active = [m for m in read_bag(bag, {"/usm/path_active"})]
     assert len(active) == 1 and len(active[0].msg.poses) == 2
     assert read_run(bag).waypoints.tolist() == [[0, 0, -5], [10, 0, -5]]
+
+
+def test_path_following_among_obstacles_adds_the_filter():
+    """A path-following scenario with obstacles runs the CA planner as the guidance's
+    filter; the guidance's commands are remapped by node-scoped rules; without obstacles,
+    and in collision avoidance, the graph is the mode's own."""
+    from usm_msgs_py import contract
+    from usm_sim.scenarios import open_scenario
+    survey = run_scenario.graph_of(open_scenario("survey_with_obstacle"))
+    assert survey.controllers == run_scenario.FILTERED_PATH_FOLLOWING
+    assert survey.ros_args("wlos_guidance") == [
+        "-r", f"wlos_guidance:{contract.CMD_VEL}:={contract.NOMINAL_CMD_VEL}",
+        "-r", f"wlos_guidance:{contract.JOINT_CMD}:={contract.NOMINAL_JOINT_CMD}"]
+    assert survey.ros_args("ca_planner") == []
+    assert contract.NOMINAL_JOINT_CMD in survey.published_by("configuration_controller")
+    for name, mode in (("straight_line", "path_following"), ("cluttered", "collision_avoidance")):
+        graph = run_scenario.graph_of(open_scenario(name))
+        assert graph.controllers == run_scenario.CONTROLLERS[mode] and graph.remaps == {}
+    params = run_scenario.node_parameters(open_scenario("survey_with_obstacle"), {}, ["ca_planner"])
+    assert params["ca_planner"] == {"follow_guidance": True}

@@ -84,13 +84,13 @@ from usm_msgs_py.limits import MAX_COORDINATE
 from usm_motion_control.chains import chain_of_frame, solve_split
 from usm_motion_control.joint_integration import integrate_joint_reference
 from usm_motion_control.kinematics import UsmKinematics
-from usm_motion_control.set_based import solve_set_based
+from usm_motion_control.set_based import SetTask, solve_set_based
 from usm_motion_control.tasks import JointTask, PositionNormTask, TaskTerms
 
 from .ca_activation import CapObservation, update_active_set
 from .deadlock import DeadlockParams, ProgressMonitor, plan_detour
 from .obstacle_distance import NO_OBSTACLE, ClosestPoint, ObstacleSet
-from .whole_body import clearance_task, joint_limit_tasks, link_clearances, min_body_distance
+from .whole_body import LinkClearance, clearance_task, joint_limit_tasks, link_clearances
 
 DIRECTIONAL_FRAME = "end_effector"
 DEFAULT_CAPS = ("cap_head", "cap_base", "cap_tail")
@@ -120,6 +120,7 @@ class WholeBodyParams:
     joint_margin: float = 0.05          # rad, joint-limit set tasks keep this inside the limits
     k_joint_limit: float = 2.0          # 1/s
     posture_gain: float = 0.2           # 1/s, lowest task: joints back to straight
+    k_follow_joints: float = 2.0        # 1/s, path following: gain towards the guidance's joints
     deadlock: DeadlockParams = DeadlockParams()
 
 
@@ -333,7 +334,8 @@ class CaPlanner:
         (:mod:`usm_guidance.deadlock`)."""
         kin, p, wb = self.kin, self.params, self.params.whole_body
         self.time += dt
-        body = min_body_distance(kin, self.obstacles)
+        pairs = link_clearances(kin, self.obstacles)
+        body = min((c.closest.distance for c in pairs), default=math.inf)
         if distance_to_goal <= p.goal_tolerance:
             self._forget_detour()
             return self._with_caps(CaCommand(np.zeros(6), self.q_ref.copy(), np.zeros(kin.n_joints),
@@ -348,9 +350,7 @@ class CaPlanner:
         to_target = float(np.linalg.norm(ee - target))
 
         columns = np.arange(6 + kin.n_joints)
-        sets = [clearance_task(kin, c, wb.d_min, wb.k_clearance)
-                for c in link_clearances(kin, self.obstacles, wb.influence)]
-        sets += joint_limit_tasks(kin, self.q_ref, wb.joint_margin, wb.k_joint_limit)
+        sets = self._set_tasks(pairs)
         k_dir = min(p.k_dir, p.max_linear_speed / max(to_target, 1e-9))
         equality = [PositionNormTask(DIRECTIONAL_FRAME, target, 0.0, k_dir).terms(kin, columns),
                     JointTask(kin.joint_names, np.zeros(kin.n_joints), wb.posture_gain
@@ -372,6 +372,54 @@ class CaPlanner:
                         frozen=frozen, deadlocks=self.deadlocks, escapes=self.escapes,
                         target=target.copy())
         return self._with_caps(cmd, closest, distance_to_goal, False, s)
+
+    def _set_tasks(self, pairs: list[LinkClearance]) -> list[SetTask]:
+        """Clearance of every link within ``influence`` of an obstacle part (of ``pairs``,
+        all link-part pairs) and the joint limits, at the current state."""
+        kin, wb = self.kin, self.params.whole_body
+        sets = [clearance_task(kin, c, wb.d_min, wb.k_clearance)
+                for c in pairs if c.closest.distance < wb.influence]
+        return sets + joint_limit_tasks(kin, self.q_ref, wb.joint_margin, wb.k_joint_limit)
+
+    def follow(self, base_position: np.ndarray, quat_xyzw: np.ndarray, q_measured: np.ndarray,
+               twist: np.ndarray, q_nominal: np.ndarray, qdot_nominal: np.ndarray,
+               dt: float) -> CaCommand:
+        """Path following among obstacles: the whole-body filter of the guidance's commands.
+
+        The set tasks of ``whole_body`` (clearance of every link, joint limits) sit above
+        two tasks that carry the guidance's commands: the base twist task zeta_b =
+        ``twist`` (the WLOS reference, base_link; pure feed-forward, J = [I_6 0]) and the
+        joint task q -> ``q_nominal`` with feed-forward ``qdot_nominal`` (the configuration
+        controller's references) and gain ``k_follow_joints``. With no set task frozen
+        both are met exactly, so the commands pass through; when a link would come
+        closer than d_min the base and the joints give way in the null space of the
+        clearance, and the WLOS guidance steers the base back to the path after it.
+        The speed caps are the larger of ``max_*_speed`` and the guidance's own.
+        """
+        kin, p = self.kin, self.params
+        if self.q_ref is None:
+            self.q_ref = np.clip(np.asarray(q_measured, dtype=float), kin.lower, kin.upper)
+        kin.update(base_position, quat_xyzw, self.q_ref)
+        self.time += dt
+        columns = np.arange(6 + kin.n_joints)
+        base = TaskTerms(np.eye(6, len(columns)), np.zeros(6), np.asarray(twist, float), np.eye(6))
+        joints = JointTask(kin.joint_names, q_nominal, p.whole_body.k_follow_joints,
+                           qdot_nominal).terms(kin, columns)
+        pairs = link_clearances(kin, self.obstacles)
+        sets = self._set_tasks(pairs)
+        solution = solve_set_based(sets, [base, joints], len(columns))
+        frozen = tuple(sets[i].name for i, _ in solution.frozen)
+        zeta = solution.zeta
+        s = speed_scale(zeta, max(p.max_linear_speed, float(np.linalg.norm(twist[:3]))),
+                        max(p.max_angular_speed, float(np.linalg.norm(twist[3:]))),
+                        kin.velocity_limit)
+        zeta = s * zeta
+        self.q_ref, qdot = integrate_joint_reference(self.q_ref, zeta[6:], dt, kin.lower, kin.upper)
+        closest = {cap.name: self.obstacles.closest(kin.position(cap.name)) for cap in p.caps}
+        cmd = CaCommand(zeta[:6].copy(), self.q_ref.copy(), qdot,
+                        body_distance=min((c.closest.distance for c in pairs), default=math.inf),
+                        frozen=frozen)
+        return self._with_caps(cmd, closest, math.nan, False, s)
 
     def _with_caps(self, cmd: CaCommand, closest: dict[str, ClosestPoint], distance_to_goal: float,
                    reached: bool, scale: float) -> CaCommand:

@@ -10,7 +10,11 @@ Inputs:
   goal.  Rejected with an error log, keeping the previous goal (or none), when
   it is not finite, not in ``world``, inside an obstacle or closer than R_o
   of ``cap_head`` to one;
-* ``/usm/odom`` + ``/usm/joint_states``, matched by stamp (lockstep).
+* ``/usm/odom`` + ``/usm/joint_states``, matched by stamp (lockstep);
+* with ``follow_guidance`` (path following among obstacles, started so by the
+  runner) also ``/usm/nominal/cmd_vel`` and ``/usm/nominal/joint_cmd``, the
+  WLOS and configuration nodes' commands, which it filters through the
+  whole-body clearance (:meth:`CaPlanner.follow`); no goal is needed.
 
 State messages are only taken in once the model and the obstacles are known
 (and, with ``wait_for_goal``, once a goal has been received and accepted or
@@ -61,7 +65,7 @@ from usm_motion_control.lockstep_node import Input, LockstepNode
 from usm_msgs_py import contract
 from usm_msgs_py.convert import (finite, joint_state_ordered, joint_state_to_msg,
                                  obstacles_from_markers, odometry_from_msg, point_stamped_to_msg,
-                                 twist_stamped_to_msg, vector3_from_msg)
+                                 twist_from_msg, twist_stamped_to_msg, vector3_from_msg)
 from usm_msgs_py.node_tools import declare, run_node
 
 from .ca_planner import (DEFAULT_CAPS, CaCommand, CaParams, CapParams, CaPlanner,
@@ -126,6 +130,9 @@ class CaPlannerNode(LockstepNode):
                                       0.01, 50.0),
                 posture_gain=declare(self, "posture_gain", 0.2, "whole_body: gain of the lowest "
                                      "task, joints back to straight, 1/s", 0.0, 10.0),
+                k_follow_joints=declare(self, "k_follow_joints", 2.0, "follow_guidance: gain "
+                                        "towards the configuration controller's joint "
+                                        "references, 1/s", 0.0, 50.0),
                 deadlock=DeadlockParams(
                     window=declare(self, "deadlock_window", 15.0, "whole_body: a deadlock is "
                                    "this long with clearance tasks active and no progress, s",
@@ -136,6 +143,11 @@ class CaPlannerNode(LockstepNode):
                     clearance=declare(self, "detour_clearance", 0.6, "whole_body: free radius "
                                       "around the detour roadmap's nodes and edges, m",
                                       0.05, 10.0))))
+        self.follow_guidance = declare(
+            self, "follow_guidance", False,
+            "path following among obstacles: filter the guidance's commands on "
+            f"{contract.NOMINAL_CMD_VEL} and {contract.NOMINAL_JOINT_CMD} through the "
+            "whole-body clearance (CaPlanner.follow) instead of steering to a goal")
         self.wait_for_goal = declare(
             self, "wait_for_goal", False,
             "do not answer the first state before a goal has been received and judged "
@@ -152,10 +164,14 @@ class CaPlannerNode(LockstepNode):
         self.create_subscription(PointStamped, contract.GOAL, self.on_goal, contract.LATCHED_QOS)
         self.pub_goal_active = self.create_publisher(PointStamped, contract.GOAL_ACTIVE,
                                                      contract.LATCHED_QOS)
-        self.subscribe_inputs(
-            [Input("joint_states", JointState, contract.JOINT_STATES, contract.STATE_QOS),
-             Input("odom", Odometry, contract.ODOM, contract.STATE_QOS)],
-            trigger="odom")
+        inputs = [Input("joint_states", JointState, contract.JOINT_STATES, contract.STATE_QOS),
+                  Input("odom", Odometry, contract.ODOM, contract.STATE_QOS)]
+        if self.follow_guidance:
+            inputs += [Input("cmd_vel", TwistStamped, contract.NOMINAL_CMD_VEL,
+                             contract.COMMAND_QOS),
+                       Input("joint_cmd", JointState, contract.NOMINAL_JOINT_CMD,
+                             contract.COMMAND_QOS)]
+        self.subscribe_inputs(inputs, trigger="joint_cmd" if self.follow_guidance else "odom")
 
     # -- latched inputs -------------------------------------------------------------
     def on_model(self, kin: UsmKinematics, urdf: str) -> None:
@@ -226,7 +242,7 @@ class CaPlannerNode(LockstepNode):
     # -- lockstep state ---------------------------------------------------------------
     def ready(self) -> bool:
         return (self.planner is not None and self.obstacles is not None
-                and (not self.wait_for_goal or self.goal_judged))
+                and (self.follow_guidance or not self.wait_for_goal or self.goal_judged))
 
     def on_tick(self, stamp: int, inputs: dict[str, Any]) -> None:
         kin = self.planner.kin
@@ -244,7 +260,10 @@ class CaPlannerNode(LockstepNode):
         dt = 0.0 if self.last_stamp is None else (stamp - self.last_stamp) * 1e-9
         self.last_stamp = stamp
         try:
-            cmd = self.planner.step(position, quat, q, dt)
+            if self.follow_guidance:
+                cmd = self.planner.follow(position, quat, q, *self._nominal(inputs), dt)
+            else:
+                cmd = self.planner.step(position, quat, q, dt)
         except ValueError as exc:          # numpy's LinAlgError included
             self.get_logger().warning(f"planning step failed: {exc}; holding still",
                                       throttle_duration_sec=1.0)
@@ -256,6 +275,17 @@ class CaPlannerNode(LockstepNode):
                                                           position=cmd.q_ref,
                                                           velocity=cmd.qdot_ref)),
                   self._status(stamp, cmd))
+
+    def _nominal(self, inputs: dict[str, Any]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The guidance's base twist and joint references (ValueError when unusable)."""
+        names = self.planner.kin.joint_names
+        twist = twist_from_msg(inputs["cmd_vel"].twist)
+        if not finite(twist):
+            raise ValueError("non-finite nominal cmd_vel")
+        msg = inputs["joint_cmd"]
+        return (twist, joint_state_ordered(msg, names),
+                joint_state_ordered(msg, names, "velocity") if len(msg.velocity)
+                else np.zeros(len(names)))
 
     def _hold(self, stamp: int, why: str) -> None:
         """Answer the tick anyway (the lockstep simulator waits for it): base at
@@ -272,7 +302,9 @@ class CaPlannerNode(LockstepNode):
                               DiagnosticStatus.WARN))
 
     def _status(self, stamp: int, cmd: CaCommand) -> tuple[Publisher, DiagnosticArray] | None:
-        if self.planner.goal is None:
+        if self.follow_guidance:
+            message = "filtering the path-following commands"
+        elif self.planner.goal is None:
             message = "no goal: holding still"
         elif cmd.goal_reached:
             message = "goal reached"
@@ -284,7 +316,7 @@ class CaPlannerNode(LockstepNode):
         values |= {"distance_to_goal": f"{cmd.distance_to_goal:.6f}",
                    "goal_reached": str(cmd.goal_reached).lower(),
                    "speed_scale": f"{cmd.speed_scale:.6f}"}
-        if self.params.method == "whole_body":
+        if self.params.method == "whole_body" or self.follow_guidance:
             values |= {"body_distance": f"{cmd.body_distance:.6f}", "deadlocks": str(cmd.deadlocks),
                        "escapes": str(cmd.escapes)}
             if cmd.target is not None:

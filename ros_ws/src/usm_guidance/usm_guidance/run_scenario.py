@@ -17,7 +17,10 @@ SCENARIO is a YAML file or the name of a shipped scenario. What happens
    re-publishes the t_0 state every 0.5 s and does not step); then the
    controllers of the scenario's mode, downstream first (thrust allocation,
    dynamic controller, ...), each after the previous one's output publisher
-   is on the graph. When the recorder's
+   is on the graph. A path-following scenario with obstacles adds the CA
+   planner as the whole-body filter between the guidance and the dynamic
+   controller (:func:`graph_of`: the WLOS and configuration nodes' commands
+   are remapped to ``/usm/nominal/...``). When the recorder's
    status shows that it has recorded a message of every publisher of the
    started nodes (``contract.PUBLISHED_BY``; a status from each node, and
    on every other topic, which has one such publisher, a message) and the
@@ -74,7 +77,7 @@ import numpy as np
 import yaml
 
 from usm_msgs_py.cli_types import seconds
-from usm_msgs_py.contract import ON_ACCEPTANCE, PUBLISHED_BY, STATUS
+from usm_msgs_py.contract import GUIDANCE_REMAPS, ON_ACCEPTANCE, PUBLISHED_BY, STATUS
 from usm_msgs_py.lockstep import StampMatcher
 from usm_msgs_py.recorder_node import DEFAULT_TOPICS, recording_qos
 from usm_msgs_py.ros_domain import claim_domain, isolated_environment
@@ -117,6 +120,40 @@ CONTROLLERS = {
                        "thrust_allocation"],
     "collision_avoidance": ["ca_planner", "dynamic_controller", "thrust_allocation"],
 }
+
+# Path following among obstacles (a path_following scenario with obstacles): the CA
+# planner sits between the guidance and the dynamic controller as the whole-body
+# filter (``follow_guidance``); the WLOS and configuration nodes' commands are remapped
+# to contract.GUIDANCE_REMAPS' topics, which the filter takes as its lowest tasks.
+FILTERED_PATH_FOLLOWING = ["wlos_guidance", "configuration_controller", "ca_planner",
+                           "dynamic_controller", "thrust_allocation"]
+FILTER_REMAPS = {"wlos_guidance": GUIDANCE_REMAPS, "configuration_controller": GUIDANCE_REMAPS}
+
+
+@dataclass(frozen=True)
+class Graph:
+    """The controllers a scenario runs (in data-flow order) and their topic remaps."""
+    controllers: list[str]
+    remaps: dict[str, dict[str, str]]
+
+    def ros_args(self, node: str) -> list[str]:
+        """``-r node:from:=to`` for each remap of ``node`` (node-scoped: composed-safe)."""
+        return [a for old, new in self.remaps.get(node, {}).items()
+                for a in ("-r", f"{node}:{old}:={new}")]
+
+    def topic(self, node: str, topic: str) -> str:
+        return self.remaps.get(node, {}).get(topic, topic)
+
+    def published_by(self, node: str) -> tuple[str, ...]:
+        return tuple(self.topic(node, t) for t in PUBLISHED_BY[node])
+
+
+def graph_of(scenario: Scenario) -> Graph:
+    """The scenario mode's controllers; path following among obstacles adds the filter."""
+    if scenario.mode == "path_following" and scenario.obstacles:
+        return Graph(FILTERED_PATH_FOLLOWING, FILTER_REMAPS)
+    return Graph(CONTROLLERS[scenario.mode], {})
+
 
 # the output topic whose publisher shows that a controller is up (model built)
 OUTPUTS = {"wlos_guidance": "/usm/cmd_vel", "configuration_controller": "/usm/joint_cmd",
@@ -180,7 +217,8 @@ def node_parameters(scenario: Scenario, overrides: dict[str, dict[str, Any]],
     ``wait_for_path`` and CA planner ``wait_for_goal`` are true, so the
     first state is answered only once the latched path / goal is in and a
     lockstep run starts from the same instant every time (a node that does
-    not declare the parameter ignores it).
+    not declare the parameter ignores it); in a path-following scenario the
+    CA planner is the guidance's filter (``follow_guidance``).
     """
     unknown = sorted(set(scenario.params) - set(NODES))
     if unknown:
@@ -194,7 +232,10 @@ def node_parameters(scenario: Scenario, overrides: dict[str, dict[str, Any]],
             if scenario.path is not None:
                 params["surge_speed"] = float(scenario.path.speed)
         if name == "ca_planner":
-            params["wait_for_goal"] = True
+            if scenario.mode == "path_following":
+                params["follow_guidance"] = True
+            else:
+                params["wait_for_goal"] = True
         params.update(scenario.params.get(name, {}))
         params.update(overrides.get(name, {}))
         out[name] = params
@@ -250,9 +291,10 @@ class Processes:
     out: Path
     children: list[Child] = field(default_factory=list)
 
-    def start(self, spec: NodeSpec, params_files: list[Path], nodes: list[str] = ()) -> Child:
+    def start(self, spec: NodeSpec, params_files: list[Path], nodes: list[str] = (),
+              ros_args: list[str] = ()) -> Child:
         """Start ``spec``'s executable (with ``nodes`` as its arguments: the composed
-        one) with sim time and ``params_files``."""
+        one) with sim time, ``params_files`` and further ``ros_args`` (remaps)."""
         exe = Path(sys.executable).parent / spec.executable
         if not exe.exists():
             raise RunError(f"{spec.executable}: console script not found in {exe.parent} "
@@ -261,6 +303,7 @@ class Processes:
         argv = [str(exe), *nodes, "--ros-args", "-p", "use_sim_time:=true"]
         for params_file in params_files:
             argv += ["--params-file", str(params_file)]
+        argv += list(ros_args)
         with open(log_path, "w") as log:
             log.write("$ " + " ".join(argv) + "\n")
             log.flush()
@@ -456,9 +499,9 @@ class _Interrupted(Exception):
         self.signum = signum
 
 
-def check_nodes_exist(mode: str) -> list[str]:
-    """Node names needed for ``mode``; RunError (code 2) naming the first missing one."""
-    needed = [RECORDER, *CONTROLLERS[mode], SIM]
+def check_nodes_exist(mode: str, graph: Graph) -> list[str]:
+    """Node names ``graph`` needs; RunError (code 2) naming the first missing one."""
+    needed = [RECORDER, *graph.controllers, SIM]
     missing = [n for n in needed if importlib.util.find_spec(NODES[n].module) is None]
     if missing:
         names = ", ".join(f"{NODES[n].executable} ({NODES[n].module})" for n in missing)
@@ -480,7 +523,8 @@ def run(args: argparse.Namespace) -> int:
     if args.foxglove and not args.realtime:
         raise RunError("--foxglove needs --realtime: a viewer of a lockstep run would see it "
                        "flash by", 2)
-    needed = check_nodes_exist(scenario.mode)
+    graph = graph_of(scenario)
+    needed = check_nodes_exist(scenario.mode, graph)
     overrides = parse_overrides(args.set)
     params = node_parameters(scenario, overrides, needed)
 
@@ -525,10 +569,11 @@ def run(args: argparse.Namespace) -> int:
     wall_start = time.monotonic()
     try:
         watcher = Watcher(scenario)
-        controllers = CONTROLLERS[scenario.mode]
+        controllers = graph.controllers
         if args.composed:
             order = [RECORDER, SIM, *reversed(controllers)]
-            procs.start(COMPOSED, [files[n] for n in order], order)
+            procs.start(COMPOSED, [files[n] for n in order], order,
+                        [a for n in order for a in graph.ros_args(n)])
         else:
             procs.start(NODES[RECORDER], [files[RECORDER]])
             _wait_for(lambda: watcher.has_subscriber(_latched_topic(scenario), RECORDER),
@@ -537,13 +582,13 @@ def run(args: argparse.Namespace) -> int:
         # Downstream first: a node's outputs have their subscriber before it starts.
         for name in reversed(controllers):
             if not args.composed:
-                procs.start(NODES[name], [files[name]])
-            _wait_for(lambda: watcher.has_publisher(OUTPUTS[name], name), watcher, procs,
-                      args.startup_timeout, f"{name} to come up")
-        started = [RECORDER, SIM, *CONTROLLERS[scenario.mode]]
+                procs.start(NODES[name], [files[name]], ros_args=graph.ros_args(name))
+            _wait_for(lambda: watcher.has_publisher(graph.topic(name, OUTPUTS[name]), name),
+                      watcher, procs, args.startup_timeout, f"{name} to come up")
+        started = [RECORDER, SIM, *controllers]
 
         def missing() -> list[str]:
-            return recorder_missing(watcher.recorder, started, _latched_topic(scenario))
+            return recorder_missing(watcher.recorder, started, _latched_topic(scenario), graph)
 
         _wait_for(lambda: not missing(), watcher, procs, args.startup_timeout,
                   lambda: f"the recorder to record a message of every publisher (still "
@@ -656,21 +701,22 @@ class RecorderReport:
 
 
 def recorder_missing(report: RecorderReport | None, started: list[str],
-                     latched: str) -> list[str]:
+                     latched: str, graph: Graph | None = None) -> list[str]:
     """What the recorder has not recorded yet of the ``started`` nodes' publishers
     (their PUBLISHED_BY rows, where recorded): on /usm/status a status naming each
     node, on every other topic (which has one started publisher: tested) a
     message, except ``contract.ON_ACCEPTANCE``; and the runner's own ``latched``
-    path or goal. Empty: all there."""
+    path or goal. ``graph`` remaps the rows (default: none). Empty: all there."""
     if report is None:
         return ["the recorder's status"]
     missing = []
-    published = {t for name in started for t in PUBLISHED_BY[name]} - set(ON_ACCEPTANCE)
+    rows = {name: (graph.published_by(name) if graph else PUBLISHED_BY[name]) for name in started}
+    published = {t for name in started for t in rows[name]} - set(ON_ACCEPTANCE)
     for topic in sorted(published | {latched}):
         if topic not in report.messages:
             continue                                    # not recorded
         if topic == STATUS:
-            silent = [n for n in started if STATUS in PUBLISHED_BY[n]
+            silent = [n for n in started if STATUS in rows[n]
                       and n not in report.status_from]
             missing += [f"a status of {n}" for n in silent]
         elif report.messages[topic] == 0:

@@ -29,6 +29,7 @@ Frames: ``world``; zeta = [v_b, w_b, qdot] (eq. 2.4). Pure: no rclpy.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -59,8 +60,8 @@ def body_segments(kin: UsmKinematics) -> tuple[np.ndarray, np.ndarray, np.ndarra
     return a, b, np.array([c.radius for c in kin.link_cylinders])
 
 
-def link_clearances(kin: UsmKinematics, obstacles: ObstacleSet, influence: float
-                    ) -> list[LinkClearance]:
+def link_clearances(kin: UsmKinematics, obstacles: ObstacleSet,
+                    influence: float = math.inf) -> list[LinkClearance]:
     """Every (link, primitive) pair closer than ``influence`` (m, skin to surface)."""
     if not len(obstacles) or not kin.link_cylinders:
         return []

@@ -152,7 +152,7 @@ class UsmKinematics:
         """
         J = self._jacobian(frame, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
         r = np.asarray(point, dtype=float) - self.data.oMf[self.frame_id(frame)].translation
-        return J[:3] - np.cross(r, J[3:].T).T
+        return J[:3] - pin.skew(r) @ J[3:]
 
     def position_jacobian_joints(self, frame: str) -> np.ndarray:
         """The joint-only columns of J_pos, eq. 4.13, 3 x n: world velocity of

@@ -184,11 +184,14 @@ def _least_intervention(candidates: dict[int, str], solve_mode, violated, plain:
             for subset in itertools.combinations(sides, size):
                 for choice in itertools.product(*(sorted(sides[i]) for i in subset)):
                     mode = dict(zip(subset, choice))
+                    # needed first: it reuses the smaller modes' solutions, and a mode
+                    # with a task that is not needed is not solved at all
+                    if not all(violated(solve_mode(_without(mode, i)), _without(mode, i)).get(i)
+                               == side for i, side in mode.items()):
+                        continue
                     z = solve_mode(mode)
                     out = violated(z, mode)
-                    if not out and all(violated(solve_mode(_without(mode, i)),
-                                                _without(mode, i)).get(i) == side
-                                       for i, side in mode.items()):
+                    if not out:
                         valid[tuple(mode.items())] = z
                     for i, side in out.items():
                         if side not in sides.get(i, set()):

@@ -54,6 +54,11 @@ ON_ACCEPTANCE = (PATH_ACTIVE, GOAL_ACTIVE)
 LOS = "/usm/los"
 CMD_VEL = "/usm/cmd_vel"
 JOINT_CMD = "/usm/joint_cmd"
+# Path following among obstacles: the guidance's commands before the CA planner's
+# whole-body filter (the WLOS and configuration nodes' CMD_VEL and JOINT_CMD, remapped)
+NOMINAL_CMD_VEL = "/usm/nominal/cmd_vel"
+NOMINAL_JOINT_CMD = "/usm/nominal/joint_cmd"
+GUIDANCE_REMAPS = {CMD_VEL: NOMINAL_CMD_VEL, JOINT_CMD: NOMINAL_JOINT_CMD}
 WRENCH_CMD = "/usm/wrench_cmd"
 THRUST_CMD = "/usm/thrust_cmd"
 THRUST = "/usm/thrust"
@@ -83,6 +88,8 @@ TOPICS: dict[str, tuple[str, QoSProfile]] = {
     LOS: ("geometry_msgs/msg/Vector3Stamped", STATE_QOS),
     CMD_VEL: ("geometry_msgs/msg/TwistStamped", COMMAND_QOS),
     JOINT_CMD: ("sensor_msgs/msg/JointState", COMMAND_QOS),
+    NOMINAL_CMD_VEL: ("geometry_msgs/msg/TwistStamped", COMMAND_QOS),
+    NOMINAL_JOINT_CMD: ("sensor_msgs/msg/JointState", COMMAND_QOS),
     WRENCH_CMD: ("geometry_msgs/msg/WrenchStamped", COMMAND_QOS),
     THRUST_CMD: ("sensor_msgs/msg/JointState", COMMAND_QOS),
     THRUST: ("sensor_msgs/msg/JointState", STATE_QOS),
