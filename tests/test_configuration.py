@@ -108,3 +108,17 @@ def test_climbing_los_bends_in_the_vertical_plane(urdf):
     ctrl.kin.update(np.zeros(3), UPRIGHT, q)
     assert ctrl.kin.position(FRONT_FRAME)[2] > 0.1 and ctrl.kin.position(REAR_FRAME)[2] > 0.1
     np.testing.assert_allclose(q[1::2], 0.0, atol=1e-6)
+
+
+def test_joint_acceleration_limit_bounds_the_change_of_the_rates(urdf):
+    """max_joint_acceleration: qdot_ref changes by at most a dt per tick, from rest, and the
+    body still bends to the same shape."""
+    los = np.array([1.0, 3.0, 0.0])
+    ctrl = ConfigurationController(UsmKinematics(urdf), ConfigurationParams(max_joint_acceleration=0.2))
+    q, rates = np.zeros(8), [np.zeros(8)]
+    for _ in range(600):
+        q, qdot = ctrl.step(np.zeros(3), UPRIGHT, q, los, 0.05)
+        rates.append(qdot)
+    assert np.max(np.abs(np.diff(rates, axis=0))) <= 0.2 * 0.05 + 1e-12
+    _, q_free, _ = _run(urdf, ConfigurationParams(), los)
+    np.testing.assert_allclose(q, q_free, atol=1e-3)

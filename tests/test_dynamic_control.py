@@ -220,3 +220,21 @@ def test_dynamic_controller_node(nodes, urdf):
     finally:
         node.destroy_node()
         ctx.try_shutdown()
+
+
+def test_joint_reaction_is_the_coupling_block_of_the_mass_matrix(urdf):
+    """At rest, base_reaction_wrench(0, 0, qddot) = M_12(q) qddot (the base rows of the
+    joint columns of the rigid-body mass matrix); the controller adds it to M a_b."""
+    import pinocchio as pin
+    kin = UsmKinematics(urdf)
+    rng = np.random.default_rng(4)
+    kin.update(np.zeros(3), IDENTITY, rng.uniform(-0.5, 0.5, kin.n_joints))
+    M = pin.crba(kin.model, kin.data, kin.configuration())
+    M = (np.triu(M) + np.triu(M, 1).T)[np.ix_(kin._v_cols, kin._v_cols)]
+    qddot = rng.normal(size=kin.n_joints)
+    np.testing.assert_allclose(kin.base_reaction_wrench(np.zeros(6), np.zeros(kin.n_joints), qddot),
+                               M[:6, 6:] @ qddot, atol=1e-9)
+    ff = np.array([1.0, -2.0, 0.5, 0.1, 0.0, -0.3])
+    c = BodyVelocityController()
+    out = c.update(0, np.zeros(6), np.zeros(6), np.eye(6), feedforward=ff)
+    np.testing.assert_allclose(out.wrench, ff)

@@ -245,3 +245,25 @@ def test_the_hold_is_level_even_after_a_climb():
     out = up.update(np.array([0.0, 0.0, -4.9]), yawed)
     assert out.holding
     np.testing.assert_allclose(out.cmd_vel[3:], 0.0, atol=1e-12)          # keeps its heading
+
+
+def test_angular_acceleration_limit_ramps_the_rate_references():
+    """A waypoint switch steps the attitude error; with max_angular_acceleration the yaw-rate
+    reference ramps at that rate instead, and it is the plain law once caught up."""
+    wps = np.array([[0.0, 0.0, 0.0], [10.0, 0.0, 0.0], [10.0, 10.0, 0.0]])
+    plain, limited = (WlosGuidance(WlosParams(max_angular_acceleration=a)) for a in (0.0, 0.2))
+    for g in (plain, limited):
+        g.set_path(wps)
+    yaw_plain, yaw_limited = [], []
+    for k in range(60):                                  # 20 Hz, crossing the switch at x = 10
+        p = np.array([9.0 + 0.05 * k, 0.0, 0.0])
+        yaw_plain.append(plain.update(p, UPRIGHT, 0.05 * k).cmd_vel[5])
+        yaw_limited.append(limited.update(p, UPRIGHT, 0.05 * k).cmd_vel[5])
+    assert max(np.abs(np.diff(yaw_plain))) == pytest.approx(0.5)          # the step to max_rate
+    assert max(np.abs(np.diff(yaw_limited))) <= 0.2 * 0.05 + 1e-12         # a ramp
+    expected, last = [], 0.0                 # the plain references, rate-limited from rest
+    for k, y in enumerate(yaw_plain):
+        step = 0.0 if k == 0 else 0.2 * 0.05
+        last = float(np.clip(y, last - step, last + step))
+        expected.append(last)
+    np.testing.assert_allclose(yaw_limited, expected, atol=1e-12)

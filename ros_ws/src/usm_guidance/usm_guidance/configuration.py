@@ -83,6 +83,7 @@ class ConfigurationParams:
     front_length: float = 0.0      # L_f, m; <= 0: straight-configuration distance from the URDF
     rear_length: float = 0.0       # L_r, m; <= 0: likewise
     enabled: bool = True           # False: joints held at zero ("CC disabled")
+    max_joint_acceleration: float = 0.0  # rad/s^2, limit on the change of qdot_ref; <= 0: none
 
 
 class ConfigurationController:
@@ -94,6 +95,7 @@ class ConfigurationController:
         self.front_length = params.front_length if params.front_length > 0.0 else auto_front
         self.rear_length = params.rear_length if params.rear_length > 0.0 else auto_rear
         self.q_ref: np.ndarray | None = None
+        self.qdot_ref = np.zeros(kin.n_joints)
 
     def step(self, base_position: np.ndarray, quat_xyzw: np.ndarray, q_measured: np.ndarray,
              los_base: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
@@ -113,6 +115,10 @@ class ConfigurationController:
                            [PositionTask(REAR_FRAME, rear, gain)], with_base=False)
         qdot = np.clip(np.asarray(zeta[6:], dtype=float), -self.kin.velocity_limit,
                        self.kin.velocity_limit)
+        a_max = self.params.max_joint_acceleration
+        if a_max > 0.0 and dt > 0.0:
+            qdot = np.clip(qdot, self.qdot_ref - a_max * dt, self.qdot_ref + a_max * dt)
         self.q_ref, qdot = integrate_joint_reference(self.q_ref, qdot, dt, self.kin.lower,
                                                      self.kin.upper)
+        self.qdot_ref = qdot
         return self.q_ref.copy(), qdot

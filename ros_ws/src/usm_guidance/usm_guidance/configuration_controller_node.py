@@ -45,7 +45,10 @@ class ConfigurationControllerNode(LockstepNode):
                                  "end_effector in the straight configuration", 0.0, 20.0),
             rear_length=declare(self, "rear_length", 0.0, "L_r, m; 0: distance base_link -> "
                                 "rear in the straight configuration", 0.0, 20.0),
-            enabled=declare(self, "enabled", True, "false: joints held at zero (CC disabled)"))
+            enabled=declare(self, "enabled", True, "false: joints held at zero (CC disabled)"),
+            max_joint_acceleration=declare(
+                self, "max_joint_acceleration", 0.0, "limit on the change of the joint rate "
+                "references, rad/s^2; 0: none (the thesis)", 0.0, 100.0))
         self.controller: ConfigurationController | None = None
         self.pub_cmd = None
         self.last_stamp: int | None = None

@@ -31,6 +31,10 @@ to first order, has no singularity at 90 degrees of pitch, and points along the
 shortest rotation for large errors. ``[p_r, q_r, r_r] = K_att * rotvec(R~)``,
 each component clamped to ``max_rate``; ``K_att = 1`` (1/s) reproduces the
 thesis's unit scaling. Surge ``u_r`` is constant; ``v_r = w_r = 0`` (eq. 4.6).
+With ``max_angular_acceleration`` a > 0 (an extension) the rate references
+change by at most a dt per update, so the step of the attitude error at a
+waypoint switch becomes a ramp the dynamic controller can follow (its
+reference feed-forward dV_ref/dt of eq. 3.7 then stays within a).
 
 Waypoint switching (the thesis does not state a rule). Let ``s = (p - a).n`` be
 the along-track coordinate on the active segment of length ``L``. The segment
@@ -72,6 +76,7 @@ segment switch ``e_i`` is projected onto the new segment's normal plane.
 """
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -164,6 +169,7 @@ class WlosParams:
     end_behaviour: str = "hold"    # at the end of the path: "hold" or "continue"
     hold_gain: float = 0.3         # K_hold, 1/s (station keeping at the last waypoint)
     integral_gain: float = 0.0     # sigma of ILOS; 0 = plain LOS (the thesis)
+    max_angular_acceleration: float = 0.0  # rad/s^2, limit on the rate references' change; 0: none
 
     def __post_init__(self) -> None:
         if self.end_behaviour not in END_BEHAVIOURS:
@@ -198,6 +204,7 @@ class WlosGuidance:
         self._station: tuple[np.ndarray, np.ndarray] | None = None   # (point, heading)
         self._stop_here = False
         self._last_stamp: float | None = None
+        self._last_rates = np.zeros(3)
 
     def set_path(self, waypoints: np.ndarray) -> None:
         """Replace the path (also mid-run). The first path starts on its first
@@ -249,9 +256,20 @@ class WlosGuidance:
     def update(self, position: np.ndarray, r_base: Rotation,
                t: float | None = None) -> WlosOutput | None:
         """Guidance output for the base pose (world) at time ``t`` (s; the ILOS
-        integral needs it); None when there is no path and no station."""
+        integral and the rate limit need it); None when there is no path and no station."""
         dt = 0.0 if t is None or self._last_stamp is None else max(t - self._last_stamp, 0.0)
         self._last_stamp = t
+        out = self._update(position, r_base, dt)
+        a_max = self.params.max_angular_acceleration
+        if out is not None and a_max > 0.0:
+            rates = np.clip(out.cmd_vel[3:], self._last_rates - a_max * dt,
+                            self._last_rates + a_max * dt)
+            out = dataclasses.replace(out, cmd_vel=np.concatenate([out.cmd_vel[:3], rates]))
+        if out is not None:
+            self._last_rates = out.cmd_vel[3:].copy()
+        return out
+
+    def _update(self, position: np.ndarray, r_base: Rotation, dt: float) -> WlosOutput | None:
         if self._stop_here and self._station is None:
             heading = r_base.apply([1.0, 0.0, 0.0])
             self._station = (position.copy(), heading)

@@ -71,7 +71,11 @@ class WlosNode(Node):
             hold_gain=declare(self, "hold_gain", 0.3, "K_hold of the station keeping, 1/s",
                               0.0, 10.0),
             integral_gain=declare(self, "integral_gain", 0.0, "sigma of integral LOS (Caharija "
-                                  "et al. 2016) against currents; 0 = plain LOS", 0.0, 10.0))
+                                  "et al. 2016) against currents; 0 = plain LOS", 0.0, 10.0),
+            max_angular_acceleration=declare(
+                self, "max_angular_acceleration", 0.0, "limit on the change of the roll, pitch "
+                "and yaw rate references, rad/s^2 (a ramp instead of a step at a waypoint "
+                "switch); 0: none (the thesis)", 0.0, 100.0))
         self.wait_for_path = declare(
             self, "wait_for_path", False, "answer no odometry until a first valid path has "
             "arrived (scenario runs: the simulator then holds t_0 until the path is known, so "

@@ -13,7 +13,9 @@ error V_ref - V, as here, both gain terms carry a plus sign.
 
 The thesis's nonlinear term n(R, q, zeta) (Coriolis, drag, restoring forces)
 is not modelled (the thesis drops it at low speed, section 3.3); the integral
-term takes up the steady drag. M(q) = M11(q) (rigid body, from pinocchio) +
+term takes up the steady drag. An optional feed-forward wrench (an extension)
+adds the joints' rigid-body reaction on the base, M_12(q) qddot + h_b
+(``UsmKinematics.base_reaction_wrench``). M(q) = M11(q) (rigid body, from pinocchio) +
 M_A(q) (added mass, :mod:`usm_motion_control.added_mass`) when enabled.
 
 Gains, interpreted against Table 5.1: the thesis lists K_P and a "derivative
@@ -97,14 +99,19 @@ class BodyVelocityController:
         self._last_ref: np.ndarray | None = None
 
     def update(self, stamp_ns: int, v_ref: np.ndarray, v: np.ndarray, M: np.ndarray,
-               wrench_limit: np.ndarray | None = None) -> ControlOutput:
+               wrench_limit: np.ndarray | None = None,
+               feedforward: np.ndarray | None = None) -> ControlOutput:
         """One tick. ``wrench_limit`` (6,): per-axis wrench the thrusters can give
-        (e.g. sum_j |T_ij| u_max,j); beyond it the integral is held (anti-windup)."""
+        (e.g. sum_j |T_ij| u_max,j); beyond it the integral is held (anti-windup).
+        ``feedforward`` (6,): a wrench added to M a_b (the joints' reaction on the
+        base, :meth:`UsmKinematics.base_reaction_wrench`)."""
         v_ref, v, M = (np.asarray(x, dtype=float) for x in (v_ref, v, M))
+        ff = np.zeros(6) if feedforward is None else np.asarray(feedforward, dtype=float)
         limit = np.full(6, np.inf) if wrench_limit is None else np.asarray(wrench_limit, dtype=float)
         if v_ref.shape != (6,) or v.shape != (6,) or M.shape != (6, 6):
             raise ValueError("expected V_ref (6,), V (6,) and M (6, 6)")
-        if not (np.all(np.isfinite(v_ref)) and np.all(np.isfinite(v)) and np.all(np.isfinite(M))):
+        if not (np.all(np.isfinite(v_ref)) and np.all(np.isfinite(v)) and np.all(np.isfinite(M))
+                and ff.shape == (6,) and np.all(np.isfinite(ff))):
             raise ValueError("non-finite controller input")
         g = self.gains
         dt = None
@@ -121,11 +128,11 @@ class BodyVelocityController:
             candidate = np.clip(integral + error * dt, -g.integral_limit, g.integral_limit)
             # conditional integration: hold an axis whose wrench is saturated and
             # whose integral would grow further in the saturating direction
-            tau_prev = M @ (ref_rate + g.kp * error + g.ki * integral)
+            tau_prev = M @ (ref_rate + g.kp * error + g.ki * integral) + ff
             blocked = (np.abs(tau_prev) > limit) & (np.sign(error) == np.sign(tau_prev))
             integral = np.where(blocked, integral, candidate)
         a_b = ref_rate + g.kp * error + g.ki * integral
-        tau = M @ a_b
+        tau = M @ a_b + ff
         self.integral = integral
         self._last_stamp, self._last_ref = int(stamp_ns), v_ref.copy()
         return ControlOutput(tau, a_b, integral.copy(), error)

@@ -65,6 +65,11 @@ class DynamicControllerNode(LockstepNode):
                            "(that one step is skipped), s", 1e-3, 100.0))
         self.use_added_mass = declare(self, "added_mass", True,
                                       "add the strip-theory added-mass estimate to M11(q)")
+        self.reaction_feedforward = declare(
+            self, "joint_reaction_feedforward", False,
+            "add the joints' rigid-body reaction on the base (M_12 qddot + h_b, pinocchio RNEA; "
+            "qddot from the measured joint rates of consecutive ticks) to the wrench")
+        self._last_joint_rates: tuple[int, np.ndarray] | None = None
         exact = declare(self, "lockstep", True, "match inputs by exact stamp (lockstep); false: "
                         "newest of each input on every cmd_vel (real time)")
         self.controller = BodyVelocityController(gains)
@@ -96,7 +101,8 @@ class DynamicControllerNode(LockstepNode):
             if self.use_added_mass:
                 M = M + self.added_mass.matrix(self.kin)
             capacity = np.abs(self.kin.thruster_matrix()) @ self.kin.max_thrust
-            out = self.controller.update(stamp, v_ref, v, M, wrench_limit=capacity)
+            ff = self._reaction(stamp, v, msgs["joint_states"]) if self.reaction_feedforward else None
+            out = self.controller.update(stamp, v_ref, v, M, wrench_limit=capacity, feedforward=ff)
         except ValueError as exc:          # InputError and the model's own input checks
             self.get_logger().warning(f"input ignored at t={stamp * 1e-9:.3f} s: {exc}; "
                                       "holding the last wrench", throttle_duration_sec=1.0)
@@ -111,6 +117,19 @@ class DynamicControllerNode(LockstepNode):
                   "added_mass": str(self.use_added_mass).lower()}
         self.send(stamp, (self.pub_wrench, wrench_stamped_to_msg(stamp, out.wrench)),
                   self.status(stamp, values, "tracking"))
+
+
+    def _reaction(self, stamp: int, v: np.ndarray, joints: JointState) -> np.ndarray:
+        """The joints' reaction wrench on the base; qddot is the backward difference of the
+        measured joint rates (zero on the first tick and after a gap)."""
+        qdot = joint_state_ordered(joints, self.kin.joint_names, "velocity")
+        qddot = np.zeros_like(qdot)
+        if self._last_joint_rates is not None:
+            dt = (stamp - self._last_joint_rates[0]) * 1e-9
+            if 0.0 < dt <= self.controller.gains.max_dt:
+                qddot = (qdot - self._last_joint_rates[1]) / dt
+        self._last_joint_rates = (stamp, qdot)
+        return self.kin.base_reaction_wrench(v, qdot, qddot)
 
 
 def main() -> int:

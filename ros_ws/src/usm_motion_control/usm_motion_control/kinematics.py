@@ -71,6 +71,9 @@ class UsmKinematics:
             if name not in self._frame_ids:
                 raise ValueError(f"URDF names frame {name!r} as a thruster or CAP, but has no such link")
         self.link_cylinders: list[LinkCylinder] = link_cylinders(urdf)
+        self._weightless = pin.Model(self.model)        # for reaction wrenches: buoyancy cancels gravity
+        self._weightless.gravity.setZero()
+        self._weightless_data = self._weightless.createData()
         self._q = pin.neutral(self.model)
         self.update(np.zeros(3), np.array([0.0, 0.0, 0.0, 1.0]), np.zeros(self.n_joints))
 
@@ -175,6 +178,22 @@ class UsmKinematics:
         """
         names = self.thruster_names if thrusters is None else thrusters
         return np.column_stack([self.geometric_jacobian(n)[0, :6] for n in names])
+
+    def base_reaction_wrench(self, base_twist: np.ndarray, qdot: np.ndarray,
+                             qddot: np.ndarray) -> np.ndarray:
+        """The base wrench [force; torque] (base_link, about its origin) that keeps the base
+        unaccelerated while the joints move with ``qdot``, ``qddot`` and the base with
+        ``base_twist`` (eq. 2.4): the base rows of RNEA(q, [V, qdot], [0, qddot]) of the
+        rigid multibody without gravity (neutral buoyancy), i.e. M_12(q) qddot + h_b(q, zeta),
+        the coupling and velocity terms that eq. 3.6 leaves out. Rigid body only: the
+        water's added mass of the moving links is not in it.
+        """
+        v = np.zeros(self._weightless.nv)
+        a = np.zeros(self._weightless.nv)
+        v[self._v_cols] = np.concatenate([np.asarray(base_twist, float), np.asarray(qdot, float)])
+        a[self._v_cols[6:]] = np.asarray(qddot, float)
+        tau = pin.rnea(self._weightless, self._weightless_data, self._q, v, a)
+        return np.array(tau[:6])
 
     def base_inertia(self) -> np.ndarray:
         """M11(q) of eq. 3.6: the 6x6 base block of the rigid-body mass matrix.

@@ -32,7 +32,10 @@ params:
   # gains do not get the base round the 174-degree turn.
   # wait_for_path: the simulator holds t_0 until the guidance has the path (deterministic start)
   wlos_guidance: {look_ahead: 3.0, wait_for_path: true}
-  configuration_controller: {curve_factor: 0.3, k_ik: 0.5}
+  # max_joint_acceleration (not in the thesis): the joint-rate references change by at
+  # most 0.2 rad/s^2. Without it the CC swings the joints at up to 19 rad/s^2 in the two
+  # tight turns and the thrusters chatter between their limits (README, "Smooth control").
+  configuration_controller: {curve_factor: 0.3, k_ik: 0.5, max_joint_acceleration: 0.2}
   dynamic_controller:
     kp: [2.0, 2.0, 2.0, 1.0, 1.0, 1.0]
     ki: [1.5, 1.5, 1.5, 0.6, 0.6, 0.6]
