@@ -121,6 +121,7 @@ class WholeBodyParams:
     k_joint_limit: float = 2.0          # 1/s
     posture_gain: float = 0.2           # 1/s, lowest task: joints back to straight
     k_follow_joints: float = 2.0        # 1/s, path following: gain towards the guidance's joints
+    follow_acceleration: float = 0.5    # m/s^2 and rad/s^2, path following: limit on the twist's change
     deadlock: DeadlockParams = DeadlockParams()
 
 
@@ -231,6 +232,7 @@ class CaPlanner:
         self.detour: list[np.ndarray] = []
         self.deadlocks = 0
         self.escapes = 0
+        self._last_twist: np.ndarray | None = None    # path following: the last twist sent
 
     # -- inputs --------------------------------------------------------------------
     def goal_problem(self, goal: np.ndarray, obstacles: ObstacleSet | None = None) -> str | None:
@@ -394,7 +396,10 @@ class CaPlanner:
         both are met exactly, so the commands pass through; when a link would come
         closer than d_min the base and the joints give way in the null space of the
         clearance, and the WLOS guidance steers the base back to the path after it.
-        The speed caps are the larger of ``max_*_speed`` and the guidance's own.
+        The speed caps are the larger of ``max_*_speed`` and the guidance's own. The
+        twist then changes by at most ``follow_acceleration`` dt per tick (each component):
+        a task frozen or released steps the solution, and a step of the reference is what
+        the dynamic controller turns into full thrust (issue 18's chatter).
         """
         kin, p = self.kin, self.params
         if self.q_ref is None:
@@ -414,6 +419,10 @@ class CaPlanner:
                         max(p.max_angular_speed, float(np.linalg.norm(twist[3:]))),
                         kin.velocity_limit)
         zeta = s * zeta
+        a_max = p.whole_body.follow_acceleration
+        if a_max > 0.0 and dt > 0.0 and self._last_twist is not None:
+            zeta[:6] = np.clip(zeta[:6], self._last_twist - a_max * dt, self._last_twist + a_max * dt)
+        self._last_twist = zeta[:6].copy()
         self.q_ref, qdot = integrate_joint_reference(self.q_ref, zeta[6:], dt, kin.lower, kin.upper)
         closest = {cap.name: self.obstacles.closest(kin.position(cap.name)) for cap in p.caps}
         cmd = CaCommand(zeta[:6].copy(), self.q_ref.copy(), qdot,

@@ -133,6 +133,10 @@ class CaPlannerNode(LockstepNode):
                 k_follow_joints=declare(self, "k_follow_joints", 2.0, "follow_guidance: gain "
                                         "towards the configuration controller's joint "
                                         "references, 1/s", 0.0, 50.0),
+                follow_acceleration=declare(self, "follow_acceleration", 0.5, "follow_guidance: "
+                                            "limit on the change of the base twist reference, "
+                                            "m/s^2 and rad/s^2 per component; 0: none",
+                                            0.0, 100.0),
                 deadlock=DeadlockParams(
                     window=declare(self, "deadlock_window", 15.0, "whole_body: a deadlock is "
                                    "this long with clearance tasks active and no progress, s",

@@ -29,17 +29,18 @@ path:
     - [7.0, 30.0, -13.0]
     - [37.0, 33.0, -13.0]
 params:
-  # Table 5.1 for the guidance (look-ahead, curve factor, K_IK). The dynamic
+  # Table 5.1's look-ahead for the guidance. The dynamic
   # controller's gains are retuned (README, path-following section): Table 5.1's
   # K_P = (0.5, 0.5, 0.5, 0.13, 0.12, 0.12) with no integral on the linear axes
   # leaves the surge at half the reference against the drag, and its rotational
   # gains do not get the base round the 174-degree turn.
   # wait_for_path: the simulator holds t_0 until the guidance has the path (deterministic start)
   wlos_guidance: {look_ahead: 3.0, wait_for_path: true}
-  # max_joint_acceleration (not in the thesis): the joint-rate references change by at
-  # most 0.2 rad/s^2. Without it the CC swings the joints at up to 19 rad/s^2 in the two
-  # tight turns and the thrusters chatter between their limits (README, "Smooth control").
-  configuration_controller: {curve_factor: 0.3, k_ik: 0.5, max_joint_acceleration: 0.2}
+  # The configuration controller bends more gently than Table 5.1's (c_f 0.3, K_IK 0.5)
+  # and its joint-rate references change by at most 0.2 rad/s^2: in the current, Table
+  # 5.1's bend with that limit still chattered (4 saturation reversals in the 174-degree
+  # turn); this one does not, on two thirds of the thrust (README, "Smooth control").
+  configuration_controller: {curve_factor: 0.1, k_ik: 0.25, max_joint_acceleration: 0.2}
   dynamic_controller:
     kp: [2.0, 2.0, 2.0, 1.0, 1.0, 1.0]
     ki: [1.5, 1.5, 1.5, 0.6, 0.6, 0.6]
