@@ -13,7 +13,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from usm_guidance.ca_planner import (CaParams, CapParams, CaPlanner, GoalRejected,
-                                     ObstacleClearanceTask, speed_scale)
+                                     ObstacleClearanceTask, WholeBodyParams, speed_scale)
 from usm_guidance.obstacle_distance import ObstacleSet
 from usm_motion_control.kinematics import UsmKinematics
 from usm_motion_control.srmtp import clik_rate
@@ -296,3 +296,41 @@ def test_whole_body_escapes_the_trap(kin):
 def test_unknown_ca_method_is_named():
     with pytest.raises(ValueError, match="ca_method must be one of caps, whole_body"):
         CaParams(method="everything")
+
+
+def test_follow_passes_the_guidance_through_far_from_obstacles(kin):
+    """Path following among obstacles: with no set task threatened the filter returns the
+    guidance's twist and its joint references; a step of the guidance's twist is ramped at
+    follow_acceleration."""
+    far = ObstacleSet([Obstacle(parts=(Primitive("sphere", (30.0, 0.0, 0.0), radius=0.5),))])
+    planner = CaPlanner(kin, CaParams(method="whole_body"), far)
+    twist = np.array([0.5, 0.0, 0.0, 0.0, 0.0, 0.1])
+    q_nominal = np.zeros(kin.n_joints)
+    first = planner.follow(np.zeros(3), [0, 0, 0, 1], q_nominal, twist, q_nominal,
+                           np.zeros(kin.n_joints), 0.05).twist
+    np.testing.assert_allclose(first, twist, atol=1e-9)                        # passed through
+    twists = [planner.follow(np.zeros(3), [0, 0, 0, 1], q_nominal, -twist, q_nominal,
+                             np.zeros(kin.n_joints), 0.05).twist for _ in range(60)]
+    assert np.max(np.abs(np.diff([first, *twists], axis=0))) <= 0.5 * 0.05 + 1e-12   # a ramp
+    np.testing.assert_allclose(twists[-1], -twist, atol=1e-9)                  # then through
+    cmd = planner.follow(np.zeros(3), [0, 0, 0, 1], q_nominal, twist, q_nominal,
+                         np.zeros(kin.n_joints), 0.05)
+    assert cmd.frozen == () and cmd.body_distance > 25.0
+    np.testing.assert_allclose(cmd.q_ref, q_nominal, atol=1e-12)
+
+
+def test_follow_gives_way_to_an_obstacle_ahead(kin):
+    """A wall 0.3 m ahead of the head: the guidance's surge would close in faster than the
+    clearance allows, so the filter freezes a clearance task and the approach rate of the
+    closest link stays within K (d - d_min)."""
+    kin.update(np.zeros(3), np.array([0.0, 0.0, 0.0, 1.0]), np.zeros(kin.n_joints))
+    head_x = max(kin.position(f)[0] for f in kin.frame_names)
+    wall = ObstacleSet([Obstacle(parts=(Primitive("box", (head_x + 0.3 + 0.5, 0.0, 0.0),
+                                                  size=(1.0, 4.0, 4.0)),))])
+    params = CaParams(method="whole_body", whole_body=WholeBodyParams(follow_acceleration=0.0))
+    planner = CaPlanner(kin, params, wall)
+    cmd = planner.follow(np.zeros(3), [0, 0, 0, 1], np.zeros(kin.n_joints),
+                         np.array([0.5, 0, 0, 0, 0, 0]), np.zeros(kin.n_joints),
+                         np.zeros(kin.n_joints), 0.05)
+    assert any(name.startswith("link_") for name in cmd.frozen)
+    assert cmd.twist[0] < 0.5
