@@ -69,6 +69,15 @@ the goal: the same (goal reached).  A goal that is not finite, inside an
 obstacle or closer than ``goal_clearance`` (R_o of the end-effector CAP) to
 one is rejected (:class:`GoalRejected`), and the previous goal is kept.
 
+Whole body (``method="whole_body"``, beyond the thesis, section 6.2).  Instead
+of the CAP tasks: set-based clearance tasks of every link capsule and the
+joint limits (:mod:`usm_guidance.whole_body`, solved by
+:mod:`usm_motion_control.set_based`) above the directional task and a posture
+task, over the whole zeta; a deadlock is detected and left by a detour
+(:mod:`usm_guidance.deadlock`).  :meth:`CaPlanner.follow` is the same set
+tasks above the path-following guidance's commands (path following among
+obstacles).
+
 Frames: positions in ``world``; the base twist is body-fixed (``base_link``,
 eq. 2.4).  Pure: no rclpy.
 """
