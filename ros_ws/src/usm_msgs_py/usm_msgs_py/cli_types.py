@@ -11,26 +11,25 @@ import argparse
 import math
 
 
-def positive(text: str) -> float:
-    """A finite number > 0."""
+def _finite_above_zero(text: str, not_a_number: str, not_above_zero: str) -> float:
+    """float(text) if it is finite and > 0; else ArgumentTypeError with the given words."""
     try:
         value = float(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+        raise argparse.ArgumentTypeError(f"{not_a_number}, got {text!r}") from None
     if not (math.isfinite(value) and value > 0.0):
-        raise argparse.ArgumentTypeError(f"must be > 0, got {text!r}")
+        raise argparse.ArgumentTypeError(f"{not_above_zero}, got {text!r}")
     return value
+
+
+def positive(text: str) -> float:
+    """A finite number > 0."""
+    return _finite_above_zero(text, "expected a number", "must be > 0")
 
 
 def seconds(text: str) -> float:
     """A finite time > 0 s."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a time in s, got {text!r}") from None
-    if not (math.isfinite(value) and value > 0.0):
-        raise argparse.ArgumentTypeError(f"must be a finite time > 0 s, got {text!r}")
-    return value
+    return _finite_above_zero(text, "must be a time in s", "must be a finite time > 0 s")
 
 
 def count(text: str) -> int:
