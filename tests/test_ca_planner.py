@@ -213,20 +213,29 @@ def test_joint_references_clamped_to_limits(kin):
         assert np.all(np.abs(cmd.qdot_ref) <= kin.velocity_limit + 1e-9)
 
 
+def tracked(planner, start, duration, dt=0.05):
+    """The planner's commands, (t, cmd), with the references tracked perfectly from the base
+    at ``start`` (world, level, joints straight); stops after the goal is reached."""
+    position, rot, q = np.array(start, float), Rotation.identity(), np.zeros(planner.kin.n_joints)
+    for k in range(int(duration / dt)):
+        cmd = planner.step(position, rot.as_quat(), q, dt)
+        yield k * dt, cmd
+        if cmd.goal_reached:
+            return
+        position, rot, q = (position + rot.apply(cmd.twist[:3]) * dt,
+                            rot * Rotation.from_rotvec(cmd.twist[3:] * dt), cmd.q_ref)
+
+
 def run_kinematic(kin, obstacles, goal, params, duration=80.0, dt=0.05):
     """Integrate the references with perfect tracking; return (reached, t, min distance per CAP)."""
     planner = CaPlanner(kin, params, ObstacleSet(obstacles))
     planner.set_goal(np.array(goal, float))
-    position, rot, q = np.zeros(3), Rotation.identity(), np.zeros(kin.n_joints)
     closest = {c.name: math.inf for c in params.caps}
-    for k in range(int(duration / dt)):
-        cmd = planner.step(position, rot.as_quat(), q, dt)
+    for t, cmd in tracked(planner, np.zeros(3), duration, dt):
         for name, state in cmd.caps.items():
             closest[name] = min(closest[name], state.distance)
         if cmd.goal_reached:
-            return True, k * dt, closest
-        position, rot, q = (position + rot.apply(cmd.twist[:3]) * dt,
-                            rot * Rotation.from_rotvec(cmd.twist[3:] * dt), cmd.q_ref)
+            return True, t, closest
     return False, duration, closest
 
 
@@ -266,16 +275,11 @@ def run_whole_body(kin, scenario_name, duration, dt=0.05):
     scenario = open_scenario(scenario_name)
     planner = CaPlanner(kin, CaParams(method="whole_body"), ObstacleSet(scenario.obstacles))
     planner.set_goal(np.array(scenario.goal, float))
-    position, rot, q = np.array(scenario.initial.position, float), Rotation.identity(), \
-        np.zeros(kin.n_joints)
     body = math.inf
-    for k in range(int(duration / dt)):
-        cmd = planner.step(position, rot.as_quat(), q, dt)
+    for t, cmd in tracked(planner, scenario.initial.position, duration, dt):
         body = min(body, cmd.body_distance)
         if cmd.goal_reached:
-            return True, k * dt, body, cmd
-        position, rot, q = (position + rot.apply(cmd.twist[:3]) * dt,
-                            rot * Rotation.from_rotvec(cmd.twist[3:] * dt), cmd.q_ref)
+            return True, t, body, cmd
     return False, duration, body, cmd
 
 

@@ -99,7 +99,8 @@ from usm_motion_control.tasks import JointTask, PositionNormTask, TaskTerms
 from .ca_activation import CapObservation, update_active_set
 from .deadlock import DeadlockParams, ProgressMonitor, plan_detour
 from .obstacle_distance import NO_OBSTACLE, ClosestPoint, ObstacleSet
-from .whole_body import LinkClearance, clearance_task, joint_limit_tasks, link_clearances
+from .whole_body import (LinkClearance, body_distance, clearance_task, joint_limit_tasks,
+                         link_clearances)
 
 DIRECTIONAL_FRAME = "end_effector"
 DEFAULT_CAPS = ("cap_head", "cap_base", "cap_tail")
@@ -288,13 +289,20 @@ class CaPlanner:
             raise GoalRejected(f"goal dropped with the new obstacles: {problem}")
 
     # -- one control tick ----------------------------------------------------------
+    def _at_state(self, base_position: np.ndarray, quat_xyzw: np.ndarray,
+                  q_measured: np.ndarray) -> None:
+        """Kinematics at the measured base pose and q_ref (the measured joints on the first
+        tick, clamped to the limits)."""
+        if self.q_ref is None:
+            self.q_ref = np.clip(np.asarray(q_measured, dtype=float), self.kin.lower,
+                                 self.kin.upper)
+        self.kin.update(base_position, quat_xyzw, self.q_ref)
+
     def step(self, base_position: np.ndarray, quat_xyzw: np.ndarray, q_measured: np.ndarray,
              dt: float) -> CaCommand:
         """Plan one tick of ``dt`` s from the measured base pose and joints (canonical order)."""
         kin, p = self.kin, self.params
-        if self.q_ref is None:
-            self.q_ref = np.clip(np.asarray(q_measured, dtype=float), kin.lower, kin.upper)
-        kin.update(base_position, quat_xyzw, self.q_ref)
+        self._at_state(base_position, quat_xyzw, q_measured)
 
         # candidates per CAP: the closest obstacle point (thesis), or one per obstacle part
         candidates: dict[str, list[tuple[str, ClosestPoint]]] = {}
@@ -346,7 +354,7 @@ class CaPlanner:
         kin, p, wb = self.kin, self.params, self.params.whole_body
         self.time += dt
         pairs = link_clearances(kin, self.obstacles)
-        body = min((c.closest.distance for c in pairs), default=math.inf)
+        body = body_distance(pairs)
         if distance_to_goal <= p.goal_tolerance:
             self._forget_detour()
             return self._with_caps(CaCommand(np.zeros(6), self.q_ref.copy(), np.zeros(kin.n_joints),
@@ -411,9 +419,7 @@ class CaPlanner:
         the dynamic controller turns into full thrust (issue 18's chatter).
         """
         kin, p = self.kin, self.params
-        if self.q_ref is None:
-            self.q_ref = np.clip(np.asarray(q_measured, dtype=float), kin.lower, kin.upper)
-        kin.update(base_position, quat_xyzw, self.q_ref)
+        self._at_state(base_position, quat_xyzw, q_measured)
         self.time += dt
         columns = np.arange(6 + kin.n_joints)
         base = TaskTerms(np.eye(6, len(columns)), np.zeros(6), np.asarray(twist, float), np.eye(6))
@@ -435,7 +441,7 @@ class CaPlanner:
         self.q_ref, qdot = integrate_joint_reference(self.q_ref, zeta[6:], dt, kin.lower, kin.upper)
         closest = {cap.name: self.obstacles.closest(kin.position(cap.name)) for cap in p.caps}
         cmd = CaCommand(zeta[:6].copy(), self.q_ref.copy(), qdot,
-                        body_distance=min((c.closest.distance for c in pairs), default=math.inf),
+                        body_distance=body_distance(pairs),
                         frozen=frozen)
         return self._with_caps(cmd, closest, math.nan, False, s)
 

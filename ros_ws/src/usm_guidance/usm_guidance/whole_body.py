@@ -71,12 +71,14 @@ def link_clearances(kin: UsmKinematics, obstacles: ObstacleSet,
             for pair in obstacles.capsule_pairs(a, b, radii) if pair.closest.distance < influence]
 
 
+def body_distance(pairs: list[LinkClearance]) -> float:
+    """The smallest signed link-capsule distance among ``pairs`` (inf without any)."""
+    return min((c.closest.distance for c in pairs), default=math.inf)
+
+
 def min_body_distance(kin: UsmKinematics, obstacles: ObstacleSet) -> float:
     """The smallest signed link-capsule distance to any obstacle (inf without obstacles)."""
-    if not len(obstacles) or not kin.link_cylinders:
-        return float("inf")
-    a, b, radii = body_segments(kin)
-    return min(c.distance for c in obstacles.capsules_closest(a, b, radii))
+    return body_distance(link_clearances(kin, obstacles))
 
 
 def clearance_task(kin: UsmKinematics, c: LinkClearance, d_min: float, gain: float) -> SetTask:

@@ -71,9 +71,7 @@ class UsmKinematics:
             if name not in self._frame_ids:
                 raise ValueError(f"URDF names frame {name!r} as a thruster or CAP, but has no such link")
         self.link_cylinders: list[LinkCylinder] = link_cylinders(urdf)
-        self._weightless = pin.Model(self.model)        # for reaction wrenches: buoyancy cancels gravity
-        self._weightless.gravity.setZero()
-        self._weightless_data = self._weightless.createData()
+        self._weightless: tuple[pin.Model, pin.Data] | None = None   # base_reaction_wrench's
         self._q = pin.neutral(self.model)
         self.update(np.zeros(3), np.array([0.0, 0.0, 0.0, 1.0]), np.zeros(self.n_joints))
 
@@ -188,11 +186,15 @@ class UsmKinematics:
         the coupling and velocity terms that eq. 3.6 leaves out. Rigid body only: the
         water's added mass of the moving links is not in it.
         """
-        v = np.zeros(self._weightless.nv)
-        a = np.zeros(self._weightless.nv)
+        if self._weightless is None:            # built once, on first use: buoyancy cancels gravity
+            model = pin.Model(self.model)
+            model.gravity.setZero()
+            self._weightless = (model, model.createData())
+        model, data = self._weightless
+        v, a = np.zeros(model.nv), np.zeros(model.nv)
         v[self._v_cols] = np.concatenate([np.asarray(base_twist, float), np.asarray(qdot, float)])
         a[self._v_cols[6:]] = np.asarray(qddot, float)
-        tau = pin.rnea(self._weightless, self._weightless_data, self._q, v, a)
+        tau = pin.rnea(model, data, self._q, v, a)
         return np.array(tau[:6])
 
     def base_inertia(self) -> np.ndarray:
