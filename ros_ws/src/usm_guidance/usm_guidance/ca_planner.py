@@ -93,6 +93,7 @@ from usm_msgs_py.limits import MAX_COORDINATE
 from usm_motion_control.chains import chain_of_frame, solve_split
 from usm_motion_control.joint_integration import integrate_joint_reference
 from usm_motion_control.kinematics import UsmKinematics
+from usm_motion_control.rate_limit import rate_limited
 from usm_motion_control.set_based import SetTask, solve_set_based
 from usm_motion_control.tasks import JointTask, PositionNormTask, TaskTerms
 
@@ -434,9 +435,8 @@ class CaPlanner:
                         max(p.max_angular_speed, float(np.linalg.norm(twist[3:]))),
                         kin.velocity_limit)
         zeta = s * zeta
-        a_max = p.whole_body.follow_acceleration
-        if a_max > 0.0 and dt > 0.0 and self._last_twist is not None:
-            zeta[:6] = np.clip(zeta[:6], self._last_twist - a_max * dt, self._last_twist + a_max * dt)
+        if self._last_twist is not None:
+            zeta[:6] = rate_limited(zeta[:6], self._last_twist, p.whole_body.follow_acceleration, dt)
         self._last_twist = zeta[:6].copy()
         self.q_ref, qdot = integrate_joint_reference(self.q_ref, zeta[6:], dt, kin.lower, kin.upper)
         closest = {cap.name: self.obstacles.closest(kin.position(cap.name)) for cap in p.caps}

@@ -38,6 +38,7 @@ from scipy.spatial.transform import Rotation
 from usm_motion_control.chains import solve_split
 from usm_motion_control.joint_integration import integrate_joint_reference
 from usm_motion_control.kinematics import UsmKinematics
+from usm_motion_control.rate_limit import rate_limited
 from usm_motion_control.tasks import PositionTask
 
 FRONT_FRAME = "end_effector"
@@ -115,9 +116,7 @@ class ConfigurationController:
                            [PositionTask(REAR_FRAME, rear, gain)], with_base=False)
         qdot = np.clip(np.asarray(zeta[6:], dtype=float), -self.kin.velocity_limit,
                        self.kin.velocity_limit)
-        a_max = self.params.max_joint_acceleration
-        if a_max > 0.0 and dt > 0.0:
-            qdot = np.clip(qdot, self.qdot_ref - a_max * dt, self.qdot_ref + a_max * dt)
+        qdot = rate_limited(qdot, self.qdot_ref, self.params.max_joint_acceleration, dt)
         self.q_ref, qdot = integrate_joint_reference(self.q_ref, qdot, dt, self.kin.lower,
                                                      self.kin.upper)
         self.qdot_ref = qdot

@@ -83,6 +83,8 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 from usm_msgs_py.limits import MAX_COORDINATE
 
+from usm_motion_control.rate_limit import rate_limited
+
 MIN_SEGMENT = 1e-3      # m: a segment shorter than this is refused
 END_BEHAVIOURS = ("hold", "continue")
 
@@ -260,13 +262,11 @@ class WlosGuidance:
         dt = 0.0 if t is None or self._last_stamp is None else max(t - self._last_stamp, 0.0)
         self._last_stamp = t
         out = self._update(position, r_base, dt)
-        a_max = self.params.max_angular_acceleration
-        if out is not None and a_max > 0.0:
-            rates = np.clip(out.cmd_vel[3:], self._last_rates - a_max * dt,
-                            self._last_rates + a_max * dt)
-            out = dataclasses.replace(out, cmd_vel=np.concatenate([out.cmd_vel[:3], rates]))
         if out is not None:
-            self._last_rates = out.cmd_vel[3:].copy()
+            rates = rate_limited(out.cmd_vel[3:], self._last_rates,
+                                 self.params.max_angular_acceleration, dt)
+            out = dataclasses.replace(out, cmd_vel=np.concatenate([out.cmd_vel[:3], rates]))
+            self._last_rates = rates.copy()
         return out
 
     def _update(self, position: np.ndarray, r_base: Rotation, dt: float) -> WlosOutput | None:
