@@ -87,6 +87,12 @@ class Guidance:
         self._last = -1
 
     def on_odom(self, msg: Odometry) -> None:
+        # The lockstep simulator holds t_0 until the first thrust command, so answering
+        # only once this node sees the controllers' publishers loses none of their
+        # messages to a late match (on a loaded machine the first seconds went missing).
+        if not all(self.node.count_publishers(topic) for topic in
+                   (contract.THRUST_CMD, contract.WRENCH_CMD, contract.STATUS)):
+            return
         stamp = time_from_msg(msg.header.stamp)
         t = stamp / NS
         if stamp > self._last:
