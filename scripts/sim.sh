@@ -22,4 +22,4 @@ while [[ $# -gt 0 ]]; do
   esac
 done
 source "$root/scripts/_ros_env.sh"
-exec "$root/.venv/bin/usm_sim_node" --ros-args -p "scenario:=$scenario" "${params[@]}" "$@"
+exec "$root/.venv/bin/usm_sim" --ros-args -p "scenario:=$scenario" "${params[@]}" "$@"

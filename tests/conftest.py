@@ -76,7 +76,7 @@ class NodeProcesses:
 
 @pytest.fixture
 def nodes(ros_env, tmp_path):
-    """Start node executables in the test's ROS domain: ``nodes.start("usm_sim_node", ...)``."""
+    """Start node executables in the test's ROS domain: ``nodes.start("usm_sim", ...)``."""
     manager = NodeProcesses(ros_env, tmp_path)
     try:
         yield manager

@@ -148,7 +148,7 @@ class _Probe:
 def test_thrust_allocation_node(nodes, kin):
     from usm_msgs_py.convert import joint_state_to_msg, wrench_stamped_to_msg
     urdf = to_urdf(load_description(default_description_path()))
-    nodes.start("usm_thrust_allocation")
+    nodes.start("thrust_allocation")
     probe = _Probe(urdf)
     try:
         assert probe.spin_until(lambda: probe.pub_wrench.get_subscription_count() > 0

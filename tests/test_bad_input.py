@@ -305,7 +305,7 @@ GOALS: list[tuple[str, list, str]] = [
 
 @pytest.fixture(scope="module")
 def planner():
-    from usm_guidance.ca_planner import CaParams, CaPlanner, CapParams
+    from usm_guidance.collision_avoidance import CaParams, CaPlanner, CapParams
     from usm_guidance.obstacle_distance import ObstacleSet
     from usm_motion_control.kinematics import UsmKinematics
     from usm_msgs_py.scenario import Obstacle, Primitive
@@ -320,7 +320,7 @@ def planner():
 
 @pytest.mark.parametrize("what,goal,expected", GOALS, ids=[c[0] for c in GOALS])
 def test_goal_message_is_refused_by_name(what, goal, expected, planner):
-    from usm_guidance.ca_planner import GoalRejected
+    from usm_guidance.collision_avoidance import GoalRejected
     with pytest.raises(GoalRejected, match=re.escape(expected)):
         planner.set_goal(np.array(goal, dtype=float))
 

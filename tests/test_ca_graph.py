@@ -1,6 +1,6 @@
 """The collision-avoidance planner over DDS, alone and in the whole node graph in lockstep.
 
-``test_ca_planner_node_*``: the ``usm_ca_planner`` process alone, fed here with
+``test_ca_planner_node_*``: the ``ca_planner`` process alone, fed here with
 the robot description, obstacles, goals and stamped state like the simulator
 and a user would (one output per stamp; zero twist and held joints without a
 goal; bad goals rejected, the node keeps running).
@@ -92,7 +92,7 @@ class _Probe(InProcessProbe):
 
 
 def test_ca_planner_node_outputs_every_tick_and_rejects_bad_goals(nodes):
-    proc = nodes.start("usm_ca_planner", "--ros-args", "-p", "status_period:=0.0", "-p", "caps:=[cap_head, cap_base, cap_tail]",
+    proc = nodes.start("ca_planner", "--ros-args", "-p", "status_period:=0.0", "-p", "caps:=[cap_head, cap_base, cap_tail]",
                        "-p", "cap_head.r_o:=1.2", "-p", "max_linear_speed:=0.4",
                        "-p", "wait_for_goal:=true", log_name="ca")
     probe = _Probe()

@@ -137,7 +137,7 @@ def test_dynamic_controller_node(nodes, urdf):
     from usm_msgs_py.convert import (joint_state_to_msg, odometry_to_msg, time_from_msg,
                                      twist_stamped_to_msg, wrench_from_msg)
 
-    nodes.start("usm_dynamic_controller", "--ros-args", "-p", "status_period:=0.0", "-p", "kp:=[1.0, 1.0, 1.0, 0.5, 0.5, 0.5]",
+    nodes.start("dynamic_controller", "--ros-args", "-p", "status_period:=0.0", "-p", "kp:=[1.0, 1.0, 1.0, 0.5, 0.5, 0.5]",
                 "-p", "ki:=[0.0, 0.0, 0.0, 0.0, 0.0, 0.0]")
     ctx = Context()
     rclpy.init(context=ctx)

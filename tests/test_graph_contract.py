@@ -13,13 +13,13 @@ from conftest import InProcessProbe
 pytestmark = pytest.mark.integration
 
 EXECUTABLES = {
-    contract.SIM_NODE: ["usm_sim_node", "-p", "scenario:=single_obstacle_all_caps",
+    contract.SIM_NODE: ["usm_sim", "-p", "scenario:=single_obstacle_all_caps",
                         "-p", "paused:=true"],
-    contract.WLOS_NODE: ["usm_wlos"],
-    contract.CONFIGURATION_NODE: ["usm_configuration_controller"],
-    contract.CA_PLANNER_NODE: ["usm_ca_planner"],
-    contract.DYNAMIC_CONTROLLER_NODE: ["usm_dynamic_controller"],
-    contract.THRUST_ALLOCATION_NODE: ["usm_thrust_allocation"],
+    contract.WLOS_NODE: ["wlos_guidance"],
+    contract.CONFIGURATION_NODE: ["configuration_controller"],
+    contract.CA_PLANNER_NODE: ["ca_planner"],
+    contract.DYNAMIC_CONTROLLER_NODE: ["dynamic_controller"],
+    contract.THRUST_ALLOCATION_NODE: ["thrust_allocation"],
     contract.RECORDER_NODE: ["usm_recorder"],
 }
 INFRASTRUCTURE = {"/rosout", "/parameter_events"}     # every rclpy node has these

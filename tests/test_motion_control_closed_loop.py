@@ -1,7 +1,7 @@
 """Dynamic controller + thrust allocation in closed loop with the real simulator.
 
-Processes: ``usm_sim_node`` (lockstep, waits for the first thrust command),
-``usm_dynamic_controller``, ``usm_thrust_allocation``. This test plays the
+Processes: ``usm_sim`` (lockstep, waits for the first thrust command),
+``dynamic_controller``, ``thrust_allocation``. This test plays the
 guidance's part: an in-process node that answers every odometry stamp t_k
 with a ``/usm/cmd_vel`` stamped t_k (a reference profile r(t_k)), exactly as
 the WLOS node does, and records odometry, thrust commands and the
@@ -132,10 +132,10 @@ def run(nodes, tmp_path, reference, current, duration: float,
         controller_params: tuple[str, ...] = ()) -> Guidance:
     guidance = Guidance(reference)
     extra = [arg for p in controller_params for arg in ("-p", p)]
-    nodes.start("usm_dynamic_controller", "--ros-args", "-p", "use_sim_time:=true", *extra)
-    nodes.start("usm_thrust_allocation", "--ros-args", "-p", "use_sim_time:=true",
+    nodes.start("dynamic_controller", "--ros-args", "-p", "use_sim_time:=true", *extra)
+    nodes.start("thrust_allocation", "--ros-args", "-p", "use_sim_time:=true",
                 "-p", "status_period:=0.0")
-    nodes.start("usm_sim_node", "--ros-args",
+    nodes.start("usm_sim", "--ros-args",
                 "-p", f"scenario:={scenario_file(tmp_path, current, duration + 1.0)}",
                 "-p", f"expected_commands:=['{contract.THRUST_CMD}']",
                 "-p", "lockstep_timeout:=10.0")

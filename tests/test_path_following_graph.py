@@ -1,6 +1,6 @@
 """Path following nodes over DDS, and the whole node graph in lockstep.
 
-``test_wlos_node_*``: the ``usm_wlos`` process alone, driven by odometry
+``test_wlos_node_*``: the ``wlos_guidance`` process alone, driven by odometry
 published here (one output per stamp, zero command without a path, path
 replacement and rejection).
 
@@ -131,7 +131,7 @@ class _Probe(InProcessProbe):
 
 
 def test_wlos_node_outputs_every_tick_and_handles_paths(nodes):
-    proc = nodes.start("usm_wlos", "--ros-args", "-p", "status_period:=0.0", "-p", "surge_speed:=0.4",
+    proc = nodes.start("wlos_guidance", "--ros-args", "-p", "status_period:=0.0", "-p", "surge_speed:=0.4",
                        "-p", "look_ahead:=3.0", log_name="wlos")
     probe = _Probe()
     try:
@@ -197,7 +197,7 @@ def test_wlos_node_outputs_every_tick_and_handles_paths(nodes):
 
 
 def test_wlos_node_waits_for_the_path_when_asked(nodes):
-    nodes.start("usm_wlos", "--ros-args", "-p", "wait_for_path:=true", log_name="wlos_wait")
+    nodes.start("wlos_guidance", "--ros-args", "-p", "wait_for_path:=true", log_name="wlos_wait")
     probe = _Probe()
     try:
         assert probe.spin_until(lambda: probe.pub_odom.get_subscription_count() > 0)
@@ -223,7 +223,7 @@ def test_configuration_controller_node_one_command_per_stamp(nodes, enabled):
     from usm_sim.description import load_description
     from usm_sim.urdf import to_urdf
 
-    proc = nodes.start("usm_configuration_controller", "--ros-args", "-p", "status_period:=0.0",
+    proc = nodes.start("configuration_controller", "--ros-args", "-p", "status_period:=0.0",
                        "-p", f"enabled:={str(enabled).lower()}", log_name="cc")
     ctx = Context()
     rclpy.init(context=ctx)
@@ -287,9 +287,9 @@ def test_paths_replaced_mid_run_and_an_empty_path_stop_the_robot(nodes, tmp_path
         "initial": {"position": [0.0, 0.0, -5.0]},
         "path": {"waypoints": [[0.0, 0.0, -5.0], [1.0, 0.0, -5.0]]}}))
     gains = ["-p", "kp:=[2.0, 2.0, 2.0, 1.0, 1.0, 1.0]", "-p", "ki:=[1.5, 1.5, 1.5, 0.6, 0.6, 0.6]"]
-    nodes.start("usm_thrust_allocation", "--ros-args", "-p", "use_sim_time:=true")
-    nodes.start("usm_dynamic_controller", "--ros-args", "-p", "use_sim_time:=true", *gains)
-    wlos = nodes.start("usm_wlos", "--ros-args", "-p", "use_sim_time:=true", "-p", "status_period:=0.0",
+    nodes.start("thrust_allocation", "--ros-args", "-p", "use_sim_time:=true")
+    nodes.start("dynamic_controller", "--ros-args", "-p", "use_sim_time:=true", *gains)
+    wlos = nodes.start("wlos_guidance", "--ros-args", "-p", "use_sim_time:=true", "-p", "status_period:=0.0",
                        "-p", "wait_for_path:=true", log_name="wlos")
     probe = _Probe()
     path_a = np.array([[0.0, 0.0, -5.0], [60.0, 0.0, -5.0]])
@@ -302,7 +302,7 @@ def test_paths_replaced_mid_run_and_an_empty_path_stop_the_robot(nodes, tmp_path
         contract.STATE_QOS)
     try:
         probe.pub_path.publish(path_to_msg(0, path_a))
-        sim = nodes.start("usm_sim_node", "--ros-args", "-p", f"scenario:={scenario}",
+        sim = nodes.start("usm_sim", "--ros-args", "-p", f"scenario:={scenario}",
                           "-p", "expected_commands:=[/usm/thrust_cmd]", log_name="sim")
 
         def now() -> int:

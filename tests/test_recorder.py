@@ -24,7 +24,7 @@ from std_msgs.msg import String
 
 from usm_msgs_py import contract, convert
 from usm_msgs_py.bag import read_bag
-from usm_msgs_py.recorder_node import message_class
+from usm_msgs_py.usm_recorder import message_class
 from usm_msgs_py.scenario import Obstacle, Primitive
 
 pytestmark = pytest.mark.timeout(120)

@@ -126,7 +126,7 @@ def test_bad_scenario_and_missing_node_fail_clearly(tmp_path, capsys, monkeypatc
                                              spec.node_class))
     assert run_scenario.main(["single_obstacle_head_only", "--out", str(tmp_path / "o2")]) == 2
     err = capsys.readouterr().err
-    assert "usm_ca_planner (usm_guidance.not_written_yet)" in err and "do not exist yet" in err
+    assert "ca_planner (usm_guidance.not_written_yet)" in err and "do not exist yet" in err
     assert not (tmp_path / "o2").exists()
 
 
@@ -321,7 +321,7 @@ def test_send_path_and_goal_reach_a_subscriber_and_set_the_speed(ros_env, nodes)
     node.create_subscription(PointStamped, contract.GOAL, got["goal"].append, contract.LATCHED_QOS)
     node.create_subscription(PathMsg, contract.PATH_ACTIVE, got["active"].append,
                              contract.LATCHED_QOS)
-    nodes.start("usm_wlos", "--ros-args", "-p", "use_sim_time:=true")
+    nodes.start("wlos_guidance", "--ros-args", "-p", "use_sim_time:=true")
     try:
         # two subscribers: WLOS and this test's listener
         result = _script("send_path.sh", "0,0,-5", "10,0,-5", "10,10,-5", "--speed", "0.3",
@@ -396,7 +396,7 @@ def test_bag_holds_the_path_in_effect_after_the_sender_left(ros_env, nodes, tmp_
     path WLOS accepted, on /usm/path_active, and the analysis reads that one."""
     from usm_guidance.analysis.reader import read_run
     from usm_msgs_py.bag import read_bag
-    nodes.start("usm_wlos", "--ros-args", "-p", "use_sim_time:=true")
+    nodes.start("wlos_guidance", "--ros-args", "-p", "use_sim_time:=true")
     result = _script("send_path.sh", "0,0,-5", "10,0,-5", env=ros_env)
     assert result.returncode == 0, result.stdout + result.stderr
     bag = tmp_path / "bag"

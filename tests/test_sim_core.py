@@ -1,6 +1,6 @@
 """The simulation core (usm_sim.simulation / world / hydrodynamics) without ROS.
 
-Real MuJoCo physics throughout; the node-level tests are in test_sim_node.py.
+Real MuJoCo physics throughout; the node-level tests are in test_usm_sim.py.
 """
 from __future__ import annotations
 

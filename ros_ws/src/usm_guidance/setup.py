@@ -17,13 +17,13 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
-            "usm_wlos = usm_guidance.wlos_node:main",
-            "usm_configuration_controller = usm_guidance.configuration_controller_node:main",
-            "usm_ca_planner = usm_guidance.ca_planner_node:main",
+            "wlos_guidance = usm_guidance.wlos_guidance:main",
+            "configuration_controller = usm_guidance.configuration_controller:main",
+            "ca_planner = usm_guidance.ca_planner:main",
             "usm_run_scenario = usm_guidance.run_scenario:main",
             "usm_composed = usm_guidance.composed:main",
             "usm_graph = usm_guidance.live_graph:main",
-            "usm_foxglove = usm_guidance.foxglove_node:main",
+            "usm_foxglove = usm_guidance.usm_foxglove:main",
             "usm_send_path = usm_guidance.send_cli:send_path_main",
             "usm_send_goal = usm_guidance.send_cli:send_goal_main",
             "usm_analyze = usm_guidance.analysis.cli:analyze_main",

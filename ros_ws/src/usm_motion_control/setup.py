@@ -18,8 +18,8 @@ setup(
     entry_points={
         "usm_recorder.derived": ["tf = usm_motion_control.tf_bag:TfDeriver"],
         "console_scripts": [
-            "usm_dynamic_controller = usm_motion_control.dynamic_controller_node:main",
-            "usm_thrust_allocation = usm_motion_control.thrust_allocation_node:main",
+            "dynamic_controller = usm_motion_control.dynamic_controller:main",
+            "thrust_allocation = usm_motion_control.thrust_allocation:main",
         ],
     },
 )

@@ -17,8 +17,8 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
-            "usm_recorder = usm_msgs_py.recorder_node:main",
-            "usm_replay = usm_msgs_py.replay_node:main",
+            "usm_recorder = usm_msgs_py.usm_recorder:main",
+            "usm_replay = usm_msgs_py.usm_replay:main",
             "usm_status = usm_msgs_py.status_cli:main",
         ],
     },

@@ -22,7 +22,7 @@ setup(
     entry_points={
         "console_scripts": [
             "usm_describe = usm_sim.describe_cli:main",
-            "usm_sim_node = usm_sim.sim_node:main",
+            "usm_sim = usm_sim.usm_sim:main",
         ],
     },
 )

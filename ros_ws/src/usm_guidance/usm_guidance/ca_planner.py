@@ -1,457 +1,334 @@
-"""The inverse-kinematics collision-avoidance planner of section 4.2.1 (eqs. 4.16-4.20).
+"""ROS 2 node ``ca_planner``: inverse-kinematics collision avoidance (section 4.2).
 
-Tasks (Fig. 4.10).  Collision avoidance points (CAPs, default ``cap_head``,
-``cap_base``, ``cap_tail``: end-effector, centre-link COM, tail tip; Fig. 5.9)
-each carry a CA task tau_CA,i: the position-norm task (eqs. 4.16-4.18) between
-the CAP and the closest obstacle surface point p_o, with desired norm R_o,i and
-gain K_CA,i.  One directional task tau_D drives the end-effector to the goal:
-a position-norm task to the goal with desired norm 0 and gain K_dir.
+Inputs:
 
-Active set (eqs. 4.19-4.20, :mod:`usm_guidance.ca_activation`).  The
-directional task is always active; CA tasks are switched on and off per CAP.
-SRMTP (eq. 3.5) solves the active CA tasks, in the order of the CAP list,
-above the directional task.
+* ``/robot_description`` (URDF, transient-local): the kinematic model;
+* ``/usm/obstacles`` (MarkerArray, transient-local): the obstacles
+  (:func:`usm_msgs_py.convert.obstacles_from_markers`); an empty array means
+  none.  A goal is only accepted once the obstacles are known;
+* ``/usm/goal`` (PointStamped in ``world``, transient-local): the end-effector
+  goal.  Rejected with an error log, keeping the previous goal (or none), when
+  it is not finite, not in ``world``, inside an obstacle or closer than R_o
+  of ``cap_head`` to one;
+* ``/usm/odom`` + ``/usm/joint_states``, matched by stamp (lockstep);
+* with ``follow_guidance`` (path following among obstacles, started so by the
+  runner) also ``/usm/nominal/cmd_vel`` and ``/usm/nominal/joint_cmd``, the
+  WLOS and configuration nodes' commands, which it filters through the
+  whole-body clearance (:meth:`CaPlanner.follow`); no goal is needed.
 
-Front/rear split (section 4.2.1, :func:`usm_motion_control.chains.solve_split`
-with ``with_base=True``).  CA tasks of CAPs on the base link or ahead of it,
-and the directional task, form the front problem over [base twist, front
-joints]; CA tasks of CAPs behind the base form the rear problem over the rear
-joints only, given the base twist of the front solution.
+State messages are only taken in once the model and the obstacles are known
+(and, with ``wait_for_goal``, once a goal has been received and accepted or
+rejected): in lockstep the simulator re-publishes the first state until it
+is answered, so a run starts from the same instant every time.  A state
+whose stamp was already answered is answered again with the same messages
+(no second planning step), so a subscriber that matched late still gets it.
+From then on, for every matched stamp it publishes, with that stamp:
 
-CA task details.  p_o is recomputed every tick in closed form
-(:mod:`usm_guidance.obstacle_distance`) and held fixed within the tick, so
-the task Jacobian is J_n = n^T J_pos with n = (p_CAP - p_o)/||p_CAP - p_o||
-(eq. 4.18 with the chain rule's sign; see
-:class:`usm_motion_control.tasks.PositionNormTask`).  For a convex part this
-n is the gradient of the distance to the obstacle, so J_n zeta is the true
-rate of the CAP's clearance (tests/test_ca_planner.py checks it against
-finite differences).  A CAP inside an obstacle (signed distance <= 0) uses
-the outward normal and the signed distance, so its task still pushes it out.
+* ``/usm/cmd_vel`` (TwistStamped, body-fixed base twist reference, ``base_link``);
+* ``/usm/joint_cmd`` (JointState, canonical joint names, position = integrated
+  q_ref, velocity = qdot_ref);
+* ``/usm/status`` (name ``ca_planner``; keys ``active_tasks`` = comma-separated
+  CAP names whose CA task is active, ``distance/<cap>`` = signed distance to
+  the closest obstacle in m, ``r_o/<cap>`` = its R_o in m,
+  ``distance_to_goal`` (end-effector, m; ``nan`` without a goal),
+  ``goal_reached``, ``speed_scale``, ``goal``).
 
-One CA task per part (``ca_per_part``, an extension; off by default).  The
-thesis gives each CAP one CA task, to the closest point of all obstacles.  In
-a concave corner (two parts of a compound, or two obstacles of a narrow gap)
-the closest point then jumps from one part to the other, and pushing away
-from one pushes towards the other: the CAP chatters and creeps (measured in
-arbitrary_obstacle, README).  With ``ca_per_part`` each CAP has one CA task
-per primitive, each switched by eqs. 4.19-4.20 on its own; the active ones
-of a CAP are stacked in order of distance, so a CAP in a corner is pushed
-out of both faces at once.
+Without a goal, or once it is reached, the twist is zero and the joints are
+held: every tick is answered, the simulator never waits for this node.
 
-Speeds (sent to the dynamic controller, which must be able to track them):
-
-* the directional task's rate K_dir * ||p_e - p_goal|| is capped at
-  ``max_linear_speed`` (the effective gain is min(K_dir, v_max / distance)):
-  far from the goal the end-effector approaches at constant speed, the same
-  for every K_CA (as in Fig. 5.11), and converges exponentially near it;
-* the whole solution zeta is then scaled by one factor s in (0, 1] so that
-  ||v_b|| <= max_linear_speed, ||w_b|| <= max_angular_speed and every
-  |qdot_k| <= the joint's velocity limit.  A common factor keeps the
-  direction of zeta, hence every task's rate keeps its ratio to the others:
-  the CA tasks stay exactly satisfied in direction, only slower.
-
-  The default 0.4 m/s is measured, not guessed: a CA task switches on with the
-  robot at full approach speed, and the thrust-limited base (2 x 40 N in
-  surge) overshoots R_o while it brakes.  In single_obstacle_all_caps
-  (R_o = 1 m) the end-effector's closest distance is 0.83 m at 0.5 m/s,
-  0.87 m at 0.4 m/s and 0.92 m at 0.3 m/s (README, collision_avoidance).
-
-Joints.  The joint rates are integrated into position references,
-q_ref <- clip(q_ref + qdot dt, lower, upper), and the published rate is the
-one the clamped integration realises.  The kinematics are evaluated at the
-measured base pose and at q_ref (the commanded configuration, which the
-servos track closely), so the IK loop is closed on the integrated reference
-and cannot wind up against a lagging servo; the measured joints initialise
-q_ref on the first tick.
-
-Goal.  No goal: zero base twist, joints held.  Within ``goal_tolerance`` of
-the goal: the same (goal reached).  A goal that is not finite, inside an
-obstacle or closer than ``goal_clearance`` (R_o of the end-effector CAP) to
-one is rejected (:class:`GoalRejected`), and the previous goal is kept.
-
-Whole body (``method="whole_body"``, beyond the thesis, section 6.2).  Instead
-of the CAP tasks: set-based clearance tasks of every link capsule and the
-joint limits (:mod:`usm_guidance.whole_body`, solved by
-:mod:`usm_motion_control.set_based`) above the directional task and a posture
-task, over the whole zeta; a deadlock is detected and left by a detour
-(:mod:`usm_guidance.deadlock`).  :meth:`CaPlanner.follow` is the same set
-tasks above the path-following guidance's commands (path following among
-obstacles).
-
-Frames: positions in ``world``; the base twist is body-fixed (``base_link``,
-eq. 2.4).  Pure: no rclpy.
+Parameters (see the ``declare`` calls): ``caps``, ``r_o``, ``k_ca`` (defaults
+of every CAP), ``<cap>.r_o`` and ``<cap>.k_ca`` (per-CAP overrides, e.g.
+``cap_head.r_o``), ``k_dir``, ``max_linear_speed``, ``max_angular_speed``,
+``goal_tolerance``, ``wait_for_goal``, ``ca_per_part``, ``ca_method`` and the
+``whole_body`` ones (``d_min``, ``k_clearance``, ``influence``, ``joint_margin``,
+``k_joint_limit``, ``posture_gain``, ``deadlock_window``,
+``deadlock_min_progress``, ``detour_clearance``); with ``whole_body`` the
+status also has ``body_distance``, ``deadlocks``, ``escapes`` and ``target``
+(the directional task's current sub-goal or goal).  The algorithm is
+:mod:`usm_guidance.ca_planner`.
 """
 from __future__ import annotations
 
 import dataclasses
-import math
-from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
-from usm_msgs_py.limits import MAX_COORDINATE
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from geometry_msgs.msg import PointStamped, TwistStamped
+from nav_msgs.msg import Odometry
+from rclpy.publisher import Publisher
+from sensor_msgs.msg import JointState
+from visualization_msgs.msg import MarkerArray
 
-from usm_motion_control.chains import chain_of_frame, solve_split
-from usm_motion_control.joint_integration import integrate_joint_reference
 from usm_motion_control.kinematics import UsmKinematics
-from usm_motion_control.rate_limit import rate_limited
-from usm_motion_control.set_based import SetTask, solve_set_based
-from usm_motion_control.tasks import JointTask, PositionNormTask, TaskTerms
+from usm_motion_control.lockstep_node import Input, LockstepNode
+from usm_msgs_py import contract
+from usm_msgs_py.convert import (finite, joint_state_ordered, joint_state_to_msg,
+                                 obstacles_from_markers, odometry_from_msg, point_stamped_to_msg,
+                                 twist_from_msg, twist_stamped_to_msg, vector3_from_msg)
+from usm_msgs_py.node_tools import declare, run_node
 
-from .ca_activation import CapObservation, update_active_set
-from .deadlock import DeadlockParams, ProgressMonitor, plan_detour
-from .obstacle_distance import NO_OBSTACLE, ClosestPoint, ObstacleSet
-from .whole_body import (LinkClearance, body_distance, clearance_task, joint_limit_tasks,
-                         link_clearances)
+from .collision_avoidance import (DEFAULT_CAPS, CaCommand, CaParams, CapParams, CaPlanner,
+                         GoalRejected, WholeBodyParams)
+from .deadlock import DeadlockParams
+from .obstacle_distance import ObstacleSet
 
-DIRECTIONAL_FRAME = "end_effector"
-DEFAULT_CAPS = ("cap_head", "cap_base", "cap_tail")
-
-
-class GoalRejected(ValueError):
-    """The goal cannot be accepted; the message says why."""
+NODE_NAME = "ca_planner"
+GOAL_CAP = "cap_head"
 
 
-@dataclass(frozen=True)
-class CapParams:
-    """One CAP's CA task: frame name, R_o,i (m) and K_CA,i (1/s)."""
-    name: str
-    r_o: float = 1.0
-    k_ca: float = 1.0
+class CaPlannerNode(LockstepNode):
+    def __init__(self) -> None:
+        super().__init__(NODE_NAME, status_events=("active_tasks", "goal_reached"))
+        caps = declare(self, "caps", list(DEFAULT_CAPS),
+                       "collision avoidance points with a CA task, in priority order (section "
+                       "4.2.1; frames of the URDF)")
+        r_o = declare(self, "r_o", 1.0, "default minimum desired obstacle distance R_o, m "
+                      "(eq. 4.19)", 0.01, 20.0)
+        k_ca = declare(self, "k_ca", 1.0, "default CA task gain K_CA, 1/s", 0.0, 50.0)
+        cap_params = []
+        for name in caps:
+            cap_params.append(CapParams(
+                name,
+                declare(self, f"{name}.r_o", r_o, f"R_o of {name}, m (default: r_o)", 0.01, 20.0),
+                declare(self, f"{name}.k_ca", k_ca, f"K_CA of {name}, 1/s (default: k_ca)",
+                        0.0, 50.0)))
+        goal_cap = next((c for c in cap_params if c.name == GOAL_CAP), None)
+        self.params = CaParams(
+            caps=tuple(cap_params),
+            k_dir=declare(self, "k_dir", 1.0, "directional task gain K_dir, 1/s", 0.0, 50.0),
+            max_linear_speed=declare(self, "max_linear_speed", 0.4,
+                                     "cap of the end-effector approach speed and of the base "
+                                     "linear speed reference, m/s", 0.01, 5.0),
+            max_angular_speed=declare(self, "max_angular_speed", 0.5,
+                                      "cap of the base angular speed reference, rad/s",
+                                      0.01, 5.0),
+            goal_tolerance=declare(self, "goal_tolerance", 0.2,
+                                   "goal reached when the end-effector is this close, m",
+                                   0.001, 10.0),
+            goal_clearance=goal_cap.r_o if goal_cap is not None else r_o,
+            ca_per_part=declare(self, "ca_per_part", False,
+                                "one CA task per CAP and obstacle part instead of one per CAP "
+                                "to the closest point (extension for concave corners; "
+                                "usm_guidance.ca_planner)"),
+            method=declare(self, "ca_method", "caps",
+                           "caps: the thesis's CA tasks on the CAPs (section 4.2.1); whole_body: "
+                           "set-based clearance of every link capsule and the joint limits, "
+                           "with deadlock escape (usm_guidance.whole_body)"),
+            whole_body=WholeBodyParams(
+                d_min=declare(self, "d_min", 0.15, "whole_body: minimum link clearance, skin to "
+                              "obstacle surface, m", 0.0, 10.0),
+                k_clearance=declare(self, "k_clearance", 1.0,
+                                    "whole_body: gain of the clearance set tasks, 1/s", 0.01, 50.0),
+                influence=declare(self, "influence", 1.5, "whole_body: links farther than this "
+                                  "from an obstacle part get no clearance task, m", 0.01, 20.0),
+                joint_margin=declare(self, "joint_margin", 0.05, "whole_body: joint-limit set "
+                                     "tasks keep the joints this far inside their limits, rad",
+                                     0.0, 1.0),
+                k_joint_limit=declare(self, "k_joint_limit", 2.0,
+                                      "whole_body: gain of the joint-limit set tasks, 1/s",
+                                      0.01, 50.0),
+                posture_gain=declare(self, "posture_gain", 0.2, "whole_body: gain of the lowest "
+                                     "task, joints back to straight, 1/s", 0.0, 10.0),
+                k_follow_joints=declare(self, "k_follow_joints", 2.0, "follow_guidance: gain "
+                                        "towards the configuration controller's joint "
+                                        "references, 1/s", 0.0, 50.0),
+                follow_acceleration=declare(self, "follow_acceleration", 0.5, "follow_guidance: "
+                                            "limit on the change of the base twist reference, "
+                                            "m/s^2 and rad/s^2 per component; 0: none",
+                                            0.0, 100.0),
+                deadlock=DeadlockParams(
+                    window=declare(self, "deadlock_window", 15.0, "whole_body: a deadlock is "
+                                   "this long with clearance tasks active and no progress, s",
+                                   1.0, 600.0),
+                    min_progress=declare(self, "deadlock_min_progress", 0.3,
+                                         "whole_body: progress towards the target that is not a "
+                                         "deadlock, m", 0.01, 10.0),
+                    clearance=declare(self, "detour_clearance", 0.6, "whole_body: free radius "
+                                      "around the detour roadmap's nodes and edges, m",
+                                      0.05, 10.0))))
+        self.follow_guidance = declare(
+            self, "follow_guidance", False,
+            "path following among obstacles: filter the guidance's commands on "
+            f"{contract.NOMINAL_CMD_VEL} and {contract.NOMINAL_JOINT_CMD} through the "
+            "whole-body clearance (CaPlanner.follow) instead of steering to a goal")
+        self.wait_for_goal = declare(
+            self, "wait_for_goal", False,
+            "do not answer the first state before a goal has been received and judged "
+            "(batch runs: the lockstep simulator does not start before the goal is in)")
+        self.goal_judged = False
+        self.planner: CaPlanner | None = None
+        self.obstacles: ObstacleSet | None = None
+        self.pending_goal: np.ndarray | None = None
+        self.last_stamp: int | None = None
+        self.pub_cmd_vel = None
+        self.pub_joint_cmd = None
+        self.create_subscription(MarkerArray, contract.OBSTACLES, self.on_obstacles,
+                                 contract.LATCHED_QOS)
+        self.create_subscription(PointStamped, contract.GOAL, self.on_goal, contract.LATCHED_QOS)
+        self.pub_goal_active = self.create_publisher(PointStamped, contract.GOAL_ACTIVE,
+                                                     contract.LATCHED_QOS)
+        inputs = [Input("joint_states", JointState, contract.JOINT_STATES, contract.STATE_QOS),
+                  Input("odom", Odometry, contract.ODOM, contract.STATE_QOS)]
+        if self.follow_guidance:
+            inputs += [Input("cmd_vel", TwistStamped, contract.NOMINAL_CMD_VEL,
+                             contract.COMMAND_QOS),
+                       Input("joint_cmd", JointState, contract.NOMINAL_JOINT_CMD,
+                             contract.COMMAND_QOS)]
+        self.subscribe_inputs(inputs, trigger="joint_cmd" if self.follow_guidance else "odom")
 
+    # -- latched inputs -------------------------------------------------------------
+    def on_model(self, kin: UsmKinematics, urdf: str) -> None:
+        known = [c for c in self.params.caps if c.name in kin.frame_names]
+        unknown = [c.name for c in self.params.caps if c.name not in kin.frame_names]
+        if unknown:
+            self.get_logger().error(f"caps {unknown} are not frames of the robot (CAPs: "
+                                    f"{kin.cap_names}); planning without them")
+            self.params = dataclasses.replace(self.params, caps=tuple(known))
+        self.planner = CaPlanner(kin, self.params)
+        self.pub_cmd_vel = self.create_publisher(TwistStamped, contract.CMD_VEL,
+                                                 contract.COMMAND_QOS)
+        self.pub_joint_cmd = self.create_publisher(JointState, contract.JOINT_CMD,
+                                                   contract.COMMAND_QOS)
+        caps = ", ".join(f"{c.name} (R_o {c.r_o:g} m, K_CA {c.k_ca:g})" for c in self.params.caps)
+        self.get_logger().info(f"model: {kin.n_joints} joints; CA tasks: {caps}; K_dir "
+                               f"{self.params.k_dir:g}; speed caps {self.params.max_linear_speed:g}"
+                               f" m/s, {self.params.max_angular_speed:g} rad/s")
+        self._apply_latched()
 
-CA_METHODS = ("caps", "whole_body")
+    def on_obstacles(self, msg: MarkerArray) -> None:
+        try:
+            self.obstacles = ObstacleSet(obstacles_from_markers(msg))
+        except ValueError as exc:
+            self.get_logger().warning(f"obstacles ignored: {exc}", throttle_duration_sec=1.0)
+            return
+        self.get_logger().info(f"{len(self.obstacles)} obstacle(s)")
+        self._apply_latched()
 
+    def on_goal(self, msg: PointStamped) -> None:
+        goal = vector3_from_msg(msg.point)
+        if msg.header.frame_id not in ("", contract.WORLD_FRAME):
+            self.get_logger().error(f"goal rejected: frame {msg.header.frame_id!r} is not "
+                                    f"{contract.WORLD_FRAME!r}")
+            self.goal_judged = True
+            return
+        if not finite(goal):
+            self.get_logger().error(f"goal rejected: not finite: {goal.tolist()}")
+            self.goal_judged = True
+            return
+        self.pending_goal = goal
+        self._apply_latched()
 
-@dataclass(frozen=True)
-class WholeBodyParams:
-    """``ca_method: whole_body`` (:mod:`usm_guidance.whole_body`)."""
-    d_min: float = 0.15                 # m, minimum link-capsule clearance (skin to surface)
-    k_clearance: float = 1.0            # 1/s, gain K of the clearance set tasks
-    influence: float = 1.5              # m, links farther than this from a part get no task
-    joint_margin: float = 0.05          # rad, joint-limit set tasks keep this inside the limits
-    k_joint_limit: float = 2.0          # 1/s
-    posture_gain: float = 0.2           # 1/s, lowest task: joints back to straight
-    k_follow_joints: float = 2.0        # 1/s, path following: gain towards the guidance's joints
-    follow_acceleration: float = 0.5    # m/s^2 and rad/s^2, path following: limit on the twist's change
-    deadlock: DeadlockParams = DeadlockParams()
+    def _apply_latched(self) -> None:
+        """Hand the obstacles and a pending goal to the planner once both it and they exist."""
+        if self.planner is None or self.obstacles is None:
+            return
+        if self.planner.obstacles is not self.obstacles:
+            try:
+                self.planner.set_obstacles(self.obstacles)
+            except GoalRejected as exc:
+                self.get_logger().error(f"{exc}; holding still")
+        if self.pending_goal is None:
+            return
+        goal, self.pending_goal = self.pending_goal, None
+        self.goal_judged = True
+        try:
+            self.planner.set_goal(goal)
+        except GoalRejected as exc:
+            kept = ("keeping the previous goal " + str(self.planner.goal.round(3).tolist())
+                    if self.planner.goal is not None else "no goal: holding still")
+            self.get_logger().error(f"goal rejected: {exc}; {kept}")
+            return
+        self.pub_goal_active.publish(point_stamped_to_msg(self.get_clock().now().nanoseconds,
+                                                          self.planner.goal))
+        self.get_logger().info(f"goal accepted: {goal.round(3).tolist()}")
 
+    # -- lockstep state ---------------------------------------------------------------
+    def ready(self) -> bool:
+        return (self.planner is not None and self.obstacles is not None
+                and (self.follow_guidance or not self.wait_for_goal or self.goal_judged))
 
-@dataclass(frozen=True)
-class CaParams:
-    caps: tuple[CapParams, ...] = tuple(CapParams(n) for n in DEFAULT_CAPS)
-    method: str = "caps"                # CA_METHODS: the thesis's CAPs, or the whole body
-    k_dir: float = 1.0                  # 1/s, directional task gain K_dir
-    max_linear_speed: float = 0.4       # m/s, cap of the directional rate and of ||v_b||
-    max_angular_speed: float = 0.5      # rad/s, cap of ||w_b||
-    goal_tolerance: float = 0.2         # m, end-effector to goal
-    goal_clearance: float = 1.0         # m, a goal closer than this to an obstacle is rejected
-    ca_per_part: bool = False           # one CA task per CAP and obstacle part (see module doc)
-    whole_body: WholeBodyParams = WholeBodyParams()
-
-    def __post_init__(self) -> None:
-        if self.method not in CA_METHODS:
-            raise ValueError(f"ca_method must be one of {', '.join(CA_METHODS)}, got {self.method!r}")
-
-
-class ObstacleClearanceTask:
-    """CA task tau_CA,i: PositionNormTask from the CAP to p_o with desired norm R_o (eqs. 4.16-4.18).
-
-    Outside the obstacle it is exactly that task.  Inside (signed distance
-    d <= 0, p_o the surface point where the CAP leaves most quickly) sigma is
-    the signed distance d and its gradient the outward normal, minus the
-    position-norm gradient, so the error R_o - d > R_o still pushes outwards.
-    """
-
-    def __init__(self, frame: str, closest: ClosestPoint, r_o: float, gain: float) -> None:
-        self.frame = frame
-        self.closest = closest
-        self.r_o = r_o
-        self._norm = PositionNormTask(frame, closest.point_on_obstacle, r_o, gain)
-
-    def terms(self, kin: UsmKinematics, columns: np.ndarray) -> TaskTerms:
-        t = self._norm.terms(kin, columns)
-        if self.closest.distance > 0.0:
-            return t
-        return TaskTerms(-t.jacobian, np.array([self.r_o - self.closest.distance]),
-                         t.feedforward, t.gain)
-
-
-@dataclass(frozen=True)
-class CapState:
-    """One CAP at one tick: its clearance and whether its CA task is active."""
-    distance: float                # m, signed distance to the closest obstacle
-    position: np.ndarray           # CAP in world
-    closest_point: np.ndarray      # closest obstacle surface point in world (NaN: no obstacles)
-    active: bool
-
-
-@dataclass(frozen=True)
-class CaCommand:
-    """The planner's output for one tick."""
-    twist: np.ndarray              # (6,) base twist reference [v_b, w_b], base_link
-    q_ref: np.ndarray              # (n,) joint position references, canonical order
-    qdot_ref: np.ndarray           # (n,) joint velocity references
-    caps: dict[str, CapState] = field(default_factory=dict)
-    distance_to_goal: float = math.nan
-    goal_reached: bool = False
-    speed_scale: float = 1.0       # the common factor s applied to zeta
-    body_distance: float = math.inf  # m, smallest link-capsule clearance (whole_body)
-    frozen: tuple[str, ...] = ()   # set-based tasks frozen this tick (whole_body)
-    deadlocks: int = 0             # deadlocks detected so far (whole_body)
-    escapes: int = 0               # detours completed so far (whole_body)
-    target: np.ndarray | None = None  # what the directional task drives to: a sub-goal or the goal
-
-    @property
-    def active_tasks(self) -> list[str]:
-        """Names of the CAPs whose CA task is active, in priority order; with
-        ``whole_body``, the frozen set-based tasks."""
-        return [name for name, state in self.caps.items() if state.active] + list(self.frozen)
-
-
-def speed_scale(zeta: np.ndarray, max_linear: float, max_angular: float,
-                joint_limits: np.ndarray) -> float:
-    """The largest s in (0, 1] with ||s v_b|| <= max_linear, ||s w_b|| <= max_angular,
-    |s qdot_k| <= joint_limits[k]."""
-    ratios = [1.0]
-    v, w, qdot = np.linalg.norm(zeta[:3]), np.linalg.norm(zeta[3:6]), np.abs(zeta[6:])
-    if v > max_linear:
-        ratios.append(max_linear / v)
-    if w > max_angular:
-        ratios.append(max_angular / w)
-    over = qdot > joint_limits
-    if np.any(over):
-        ratios.append(float(np.min(joint_limits[over] / qdot[over])))
-    return min(ratios)
-
-
-class CaPlanner:
-    """Collision-avoidance planner state: goal, obstacles, active set, joint references."""
-
-    def __init__(self, kin: UsmKinematics, params: CaParams,
-                 obstacles: ObstacleSet | None = None) -> None:
-        for cap in params.caps:
-            kin.frame_id(cap.name)                 # KeyError for an unknown frame
-        self.kin, self.params = kin, params
-        self.obstacles = obstacles if obstacles is not None else ObstacleSet([])
-        self.chains = {cap.name: chain_of_frame(kin, cap.name) for cap in params.caps}
-        self.goal: np.ndarray | None = None
-        self.active: dict[str, bool] = {}
-        self.q_ref: np.ndarray | None = None
-        # whole_body: simulated time, the deadlock monitor and the detour being followed
-        self.time = 0.0
-        self.monitor = ProgressMonitor(params.whole_body.deadlock)
-        self.detour: list[np.ndarray] = []
-        self.deadlocks = 0
-        self.escapes = 0
-        self._last_twist: np.ndarray | None = None    # path following: the last twist sent
-
-    # -- inputs --------------------------------------------------------------------
-    def goal_problem(self, goal: np.ndarray, obstacles: ObstacleSet | None = None) -> str | None:
-        """Why ``goal`` cannot be accepted against ``obstacles`` (default: the current ones), or None."""
-        g = np.asarray(goal, dtype=float).reshape(-1)
-        if g.shape != (3,) or not np.all(np.isfinite(g)):
-            return f"goal must be 3 finite numbers, got {np.asarray(goal).tolist()}"
-        if np.any(np.abs(g) > MAX_COORDINATE):
-            return f"goal {g.tolist()} is outside +-{MAX_COORDINATE:g} m"
-        obstacles = self.obstacles if obstacles is None else obstacles
-        closest = obstacles.closest(g)
-        if closest.distance <= 0.0:
-            return (f"goal {g.round(3).tolist()} is inside obstacle {closest.obstacle_index} "
-                    f"({-closest.distance:.3f} m deep)")
-        if closest.distance < self.params.goal_clearance:
-            return (f"goal {g.round(3).tolist()} is {closest.distance:.3f} m from obstacle "
-                    f"{closest.obstacle_index}, closer than R_o = {self.params.goal_clearance:.3f} m")
-        return None
-
-    def set_goal(self, goal: np.ndarray) -> None:
-        """Accept ``goal`` (world) or raise :class:`GoalRejected`; a rejected goal leaves the old one."""
-        problem = self.goal_problem(goal)
-        if problem is not None:
-            raise GoalRejected(problem)
-        self.goal = np.asarray(goal, dtype=float).reshape(3).copy()
-        self._forget_detour()
-
-    def clear_goal(self) -> None:
-        self.goal = None
-        self._forget_detour()
-
-    def _forget_detour(self) -> None:
-        self.detour = []
-        self.monitor.reset()
-
-    def set_obstacles(self, obstacles: ObstacleSet) -> None:
-        """New obstacles; a goal that is no longer valid among them is dropped (GoalRejected)."""
-        problem = None if self.goal is None else self.goal_problem(self.goal, obstacles)
-        self.obstacles = obstacles
-        self.active = {}
-        self._forget_detour()
-        if problem is not None:
-            self.goal = None
-            raise GoalRejected(f"goal dropped with the new obstacles: {problem}")
-
-    # -- one control tick ----------------------------------------------------------
-    def _at_state(self, base_position: np.ndarray, quat_xyzw: np.ndarray,
-                  q_measured: np.ndarray) -> None:
-        """Kinematics at the measured base pose and q_ref (the measured joints on the first
-        tick, clamped to the limits)."""
-        if self.q_ref is None:
-            self.q_ref = np.clip(np.asarray(q_measured, dtype=float), self.kin.lower,
-                                 self.kin.upper)
-        self.kin.update(base_position, quat_xyzw, self.q_ref)
-
-    def step(self, base_position: np.ndarray, quat_xyzw: np.ndarray, q_measured: np.ndarray,
-             dt: float) -> CaCommand:
-        """Plan one tick of ``dt`` s from the measured base pose and joints (canonical order)."""
-        kin, p = self.kin, self.params
-        self._at_state(base_position, quat_xyzw, q_measured)
-
-        # candidates per CAP: the closest obstacle point (thesis), or one per obstacle part
-        candidates: dict[str, list[tuple[str, ClosestPoint]]] = {}
-        for cap in p.caps:
-            at = kin.position(cap.name)
-            if p.ca_per_part:
-                candidates[cap.name] = [(f"{cap.name}/{j}", c)
-                                        for j, c in enumerate(self.obstacles.closest_parts(at))]
+    def on_tick(self, stamp: int, inputs: dict[str, Any]) -> None:
+        kin = self.planner.kin
+        try:
+            q = joint_state_ordered(inputs["joint_states"], kin.joint_names)
+        except ValueError as exc:
+            self.get_logger().warning(f"joint_states ignored: {exc}", throttle_duration_sec=1.0)
+            self._hold(stamp, f"joint_states ignored: {exc}")
+            return
+        position, quat, _ = odometry_from_msg(inputs["odom"])
+        if not finite(position, quat) or np.linalg.norm(quat) < 1e-9:
+            self.get_logger().warning("non-finite odometry ignored", throttle_duration_sec=1.0)
+            self._hold(stamp, "non-finite odometry ignored")
+            return
+        dt = 0.0 if self.last_stamp is None else (stamp - self.last_stamp) * 1e-9
+        self.last_stamp = stamp
+        try:
+            if self.follow_guidance:
+                cmd = self.planner.follow(position, quat, q, *self._nominal(inputs), dt)
             else:
-                candidates[cap.name] = [(cap.name, self.obstacles.closest(at))]
-        closest = {name: min((c for _, c in cands), key=lambda c: c.distance, default=NO_OBSTACLE)
-                   for name, cands in candidates.items()}
-        hold = CaCommand(np.zeros(6), self.q_ref.copy(), np.zeros(kin.n_joints))
-        if self.goal is None:
-            return self._with_caps(hold, closest, math.nan, False, 1.0)
+                cmd = self.planner.step(position, quat, q, dt)
+        except ValueError as exc:          # numpy's LinAlgError included
+            self.get_logger().warning(f"planning step failed: {exc}; holding still",
+                                      throttle_duration_sec=1.0)
+            self._hold(stamp, f"planning step failed: {exc}")
+            return
+        self.send(stamp,
+                  (self.pub_cmd_vel, twist_stamped_to_msg(stamp, cmd.twist, contract.BASE_FRAME)),
+                  (self.pub_joint_cmd, joint_state_to_msg(stamp, kin.joint_names,
+                                                          position=cmd.q_ref,
+                                                          velocity=cmd.qdot_ref)),
+                  self._status(stamp, cmd))
 
-        distance_to_goal = float(np.linalg.norm(kin.position(DIRECTIONAL_FRAME) - self.goal))
-        if p.method == "whole_body":
-            return self._step_whole_body(closest, distance_to_goal, dt)
-        observations = {key: CapObservation(c.distance, kin.position(cap.name),
-                                            c.point_on_obstacle, cap.r_o)
-                        for cap in p.caps for key, c in candidates[cap.name]}
-        self.active = update_active_set(self.active, observations, self.goal)
-        if distance_to_goal <= p.goal_tolerance:
-            return self._with_caps(hold, closest, distance_to_goal, True, 1.0)
+    def _nominal(self, inputs: dict[str, Any]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The guidance's base twist and joint references (ValueError when unusable)."""
+        names = self.planner.kin.joint_names
+        twist = twist_from_msg(inputs["cmd_vel"].twist)
+        if not finite(twist):
+            raise ValueError("non-finite nominal cmd_vel")
+        msg = inputs["joint_cmd"]
+        return (twist, joint_state_ordered(msg, names),
+                joint_state_ordered(msg, names, "velocity") if len(msg.velocity)
+                else np.zeros(len(names)))
 
-        front, rear = [], []
-        for cap in p.caps:
-            active = sorted((c for key, c in candidates[cap.name] if self.active[key]),
-                            key=lambda c: c.distance)
-            for c in active:
-                task = ObstacleClearanceTask(cap.name, c, cap.r_o, cap.k_ca)
-                (front if self.chains[cap.name] == "front" else rear).append(task)
-        k_dir = min(p.k_dir, p.max_linear_speed / distance_to_goal)
-        front.append(PositionNormTask(DIRECTIONAL_FRAME, self.goal, 0.0, k_dir))
-        zeta = solve_split(kin, front, rear, with_base=True)
+    def _hold(self, stamp: int, why: str) -> None:
+        """Answer the tick anyway (the lockstep simulator waits for it): base at
+        rest, joints at their last references (zero before the first); status WARN
+        saying ``why``."""
+        kin = self.planner.kin
+        held = self.planner.q_ref
+        self.send(stamp,
+                  (self.pub_cmd_vel, twist_stamped_to_msg(stamp, np.zeros(6), contract.BASE_FRAME)),
+                  (self.pub_joint_cmd, joint_state_to_msg(
+                      stamp, kin.joint_names, position=np.zeros(kin.n_joints) if held is None
+                      else held, velocity=np.zeros(kin.n_joints))),
+                  self.status(stamp, {"goal_reached": "false"}, f"holding still: {why}",
+                              DiagnosticStatus.WARN))
 
-        s = speed_scale(zeta, p.max_linear_speed, p.max_angular_speed, kin.velocity_limit)
-        zeta = s * zeta
-        self.q_ref, qdot = integrate_joint_reference(self.q_ref, zeta[6:], dt, kin.lower, kin.upper)
-        return self._with_caps(CaCommand(zeta[:6].copy(), self.q_ref.copy(), qdot),
-                               closest, distance_to_goal, False, s)
+    def _status(self, stamp: int, cmd: CaCommand) -> tuple[Publisher, DiagnosticArray] | None:
+        if self.follow_guidance:
+            message = "filtering the path-following commands"
+        elif self.planner.goal is None:
+            message = "no goal: holding still"
+        elif cmd.goal_reached:
+            message = "goal reached"
+        else:
+            message = "moving to the goal"
+        values = {"active_tasks": ",".join(cmd.active_tasks)}
+        values |= {f"distance/{name}": f"{state.distance:.6f}" for name, state in cmd.caps.items()}
+        values |= {f"r_o/{cap.name}": f"{cap.r_o:g}" for cap in self.params.caps}
+        values |= {"distance_to_goal": f"{cmd.distance_to_goal:.6f}",
+                   "goal_reached": str(cmd.goal_reached).lower(),
+                   "speed_scale": f"{cmd.speed_scale:.6f}"}
+        if self.params.method == "whole_body" or self.follow_guidance:
+            values |= {"body_distance": f"{cmd.body_distance:.6f}", "deadlocks": str(cmd.deadlocks),
+                       "escapes": str(cmd.escapes)}
+            if cmd.target is not None:
+                values["target"] = ",".join(f"{x:.6f}" for x in cmd.target)
+        if self.planner.goal is not None:
+            values["goal"] = ",".join(f"{x:.6f}" for x in self.planner.goal)
+        return self.status(stamp, values, message)
 
-    def _step_whole_body(self, closest: dict[str, ClosestPoint], distance_to_goal: float,
-                         dt: float) -> CaCommand:
-        """Set-based whole-body clearance and joint limits above the directional task and a
-        posture task (:mod:`usm_guidance.whole_body`), with deadlock escape
-        (:mod:`usm_guidance.deadlock`)."""
-        kin, p, wb = self.kin, self.params, self.params.whole_body
-        self.time += dt
-        pairs = link_clearances(kin, self.obstacles)
-        body = body_distance(pairs)
-        if distance_to_goal <= p.goal_tolerance:
-            self._forget_detour()
-            return self._with_caps(CaCommand(np.zeros(6), self.q_ref.copy(), np.zeros(kin.n_joints),
-                                             body_distance=body), closest, distance_to_goal, True, 1.0)
-        ee = kin.position(DIRECTIONAL_FRAME)
-        while self.detour and np.linalg.norm(ee - self.detour[0]) <= wb.deadlock.waypoint_tolerance:
-            self.detour.pop(0)
-            if not self.detour:
-                self.escapes += 1
-                self.monitor.reset()
-        target = self.detour[0] if self.detour else self.goal
-        to_target = float(np.linalg.norm(ee - target))
 
-        columns = np.arange(6 + kin.n_joints)
-        sets = self._set_tasks(pairs)
-        k_dir = min(p.k_dir, p.max_linear_speed / max(to_target, 1e-9))
-        equality = [PositionNormTask(DIRECTIONAL_FRAME, target, 0.0, k_dir).terms(kin, columns),
-                    JointTask(kin.joint_names, np.zeros(kin.n_joints), wb.posture_gain
-                              ).terms(kin, columns)]
-        solution = solve_set_based(sets, equality, len(columns))
-        frozen = tuple(sets[i].name for i, _ in solution.frozen)
-
-        clearance_frozen = any(not name.startswith("joint_") for name in frozen)
-        if self.monitor.update(self.time, to_target, clearance_frozen):
-            self.deadlocks += 1
-            path = plan_detour(self.obstacles, ee, self.goal, wb.deadlock)
-            self.detour = path[:-1] if path else []
-
-        zeta = solution.zeta
-        s = speed_scale(zeta, p.max_linear_speed, p.max_angular_speed, kin.velocity_limit)
-        zeta = s * zeta
-        self.q_ref, qdot = integrate_joint_reference(self.q_ref, zeta[6:], dt, kin.lower, kin.upper)
-        cmd = CaCommand(zeta[:6].copy(), self.q_ref.copy(), qdot, body_distance=body,
-                        frozen=frozen, deadlocks=self.deadlocks, escapes=self.escapes,
-                        target=target.copy())
-        return self._with_caps(cmd, closest, distance_to_goal, False, s)
-
-    def _set_tasks(self, pairs: list[LinkClearance]) -> list[SetTask]:
-        """Clearance of every link within ``influence`` of an obstacle part (of ``pairs``,
-        all link-part pairs) and the joint limits, at the current state."""
-        kin, wb = self.kin, self.params.whole_body
-        sets = [clearance_task(kin, c, wb.d_min, wb.k_clearance)
-                for c in pairs if c.closest.distance < wb.influence]
-        return sets + joint_limit_tasks(kin, self.q_ref, wb.joint_margin, wb.k_joint_limit)
-
-    def follow(self, base_position: np.ndarray, quat_xyzw: np.ndarray, q_measured: np.ndarray,
-               twist: np.ndarray, q_nominal: np.ndarray, qdot_nominal: np.ndarray,
-               dt: float) -> CaCommand:
-        """Path following among obstacles: the whole-body filter of the guidance's commands.
-
-        The set tasks of ``whole_body`` (clearance of every link, joint limits) sit above
-        two tasks that carry the guidance's commands: the base twist task zeta_b =
-        ``twist`` (the WLOS reference, base_link; pure feed-forward, J = [I_6 0]) and the
-        joint task q -> ``q_nominal`` with feed-forward ``qdot_nominal`` (the configuration
-        controller's references) and gain ``k_follow_joints``. With no set task frozen
-        both are met exactly, so the commands pass through; when a link would come
-        closer than d_min the base and the joints give way in the null space of the
-        clearance, and the WLOS guidance steers the base back to the path after it.
-        The speed caps are the larger of ``max_*_speed`` and the guidance's own. The
-        twist then changes by at most ``follow_acceleration`` dt per tick (each component):
-        a task frozen or released steps the solution, and a step of the reference is what
-        the dynamic controller turns into full thrust (issue 18's chatter).
-        """
-        kin, p = self.kin, self.params
-        self._at_state(base_position, quat_xyzw, q_measured)
-        self.time += dt
-        columns = np.arange(6 + kin.n_joints)
-        base = TaskTerms(np.eye(6, len(columns)), np.zeros(6), np.asarray(twist, float), np.eye(6))
-        joints = JointTask(kin.joint_names, q_nominal, p.whole_body.k_follow_joints,
-                           qdot_nominal).terms(kin, columns)
-        pairs = link_clearances(kin, self.obstacles)
-        sets = self._set_tasks(pairs)
-        solution = solve_set_based(sets, [base, joints], len(columns))
-        frozen = tuple(sets[i].name for i, _ in solution.frozen)
-        zeta = solution.zeta
-        s = speed_scale(zeta, max(p.max_linear_speed, float(np.linalg.norm(twist[:3]))),
-                        max(p.max_angular_speed, float(np.linalg.norm(twist[3:]))),
-                        kin.velocity_limit)
-        zeta = s * zeta
-        if self._last_twist is not None:
-            zeta[:6] = rate_limited(zeta[:6], self._last_twist, p.whole_body.follow_acceleration, dt)
-        self._last_twist = zeta[:6].copy()
-        self.q_ref, qdot = integrate_joint_reference(self.q_ref, zeta[6:], dt, kin.lower, kin.upper)
-        closest = {cap.name: self.obstacles.closest(kin.position(cap.name)) for cap in p.caps}
-        cmd = CaCommand(zeta[:6].copy(), self.q_ref.copy(), qdot,
-                        body_distance=body_distance(pairs),
-                        frozen=frozen)
-        return self._with_caps(cmd, closest, math.nan, False, s)
-
-    def _with_caps(self, cmd: CaCommand, closest: dict[str, ClosestPoint], distance_to_goal: float,
-                   reached: bool, scale: float) -> CaCommand:
-        caps = {cap.name: CapState(closest[cap.name].distance, self.kin.position(cap.name),
-                                   closest[cap.name].point_on_obstacle,
-                                   any(on for key, on in self.active.items()
-                                       if key == cap.name or key.startswith(cap.name + "/")))
-                for cap in self.params.caps}
-        return dataclasses.replace(cmd, caps=caps, distance_to_goal=distance_to_goal,
-                                   goal_reached=reached, speed_scale=scale,
-                                   deadlocks=self.deadlocks, escapes=self.escapes)
+def main() -> int:
+    return run_node(CaPlannerNode)

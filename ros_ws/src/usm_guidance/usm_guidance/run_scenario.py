@@ -79,7 +79,7 @@ import yaml
 from usm_msgs_py.cli_types import seconds
 from usm_msgs_py.contract import GUIDANCE_REMAPS, ON_ACCEPTANCE, PUBLISHED_BY, STATUS
 from usm_msgs_py.lockstep import StampMatcher
-from usm_msgs_py.recorder_node import DEFAULT_TOPICS, recording_qos
+from usm_msgs_py.usm_recorder import DEFAULT_TOPICS, recording_qos
 from usm_msgs_py.ros_domain import claim_domain, isolated_environment
 from usm_msgs_py.scenario import Scenario, ScenarioError, parse_yaml, validate_params
 from usm_msgs_py.stop_watchdog import arm_stop_watchdog, disarm_stop_watchdog
@@ -98,23 +98,23 @@ class NodeSpec:
 
 
 NODES = {
-    SIM: NodeSpec(SIM, "usm_sim_node", "usm_sim.sim_node", "SimNode"),
-    RECORDER: NodeSpec(RECORDER, "usm_recorder", "usm_msgs_py.recorder_node", "RecorderNode"),
-    "wlos_guidance": NodeSpec("wlos_guidance", "usm_wlos", "usm_guidance.wlos_node", "WlosNode"),
-    "configuration_controller": NodeSpec("configuration_controller", "usm_configuration_controller",
-                                         "usm_guidance.configuration_controller_node",
+    SIM: NodeSpec(SIM, "usm_sim", "usm_sim.usm_sim", "SimNode"),
+    RECORDER: NodeSpec(RECORDER, "usm_recorder", "usm_msgs_py.usm_recorder", "RecorderNode"),
+    "wlos_guidance": NodeSpec("wlos_guidance", "wlos_guidance", "usm_guidance.wlos_guidance", "WlosNode"),
+    "configuration_controller": NodeSpec("configuration_controller", "configuration_controller",
+                                         "usm_guidance.configuration_controller",
                                          "ConfigurationControllerNode"),
-    "ca_planner": NodeSpec("ca_planner", "usm_ca_planner", "usm_guidance.ca_planner_node",
+    "ca_planner": NodeSpec("ca_planner", "ca_planner", "usm_guidance.ca_planner",
                            "CaPlannerNode"),
-    "dynamic_controller": NodeSpec("dynamic_controller", "usm_dynamic_controller",
-                                   "usm_motion_control.dynamic_controller_node",
+    "dynamic_controller": NodeSpec("dynamic_controller", "dynamic_controller",
+                                   "usm_motion_control.dynamic_controller",
                                    "DynamicControllerNode"),
-    "thrust_allocation": NodeSpec("thrust_allocation", "usm_thrust_allocation",
-                                  "usm_motion_control.thrust_allocation_node",
+    "thrust_allocation": NodeSpec("thrust_allocation", "thrust_allocation",
+                                  "usm_motion_control.thrust_allocation",
                                   "ThrustAllocationNode"),
 }
 COMPOSED = NodeSpec("usm_composed", "usm_composed", "usm_guidance.composed", "")
-FOXGLOVE = NodeSpec("usm_foxglove", "usm_foxglove", "usm_guidance.foxglove_node", "FoxgloveNode")
+FOXGLOVE = NodeSpec("usm_foxglove", "usm_foxglove", "usm_guidance.usm_foxglove", "FoxgloveNode")
 CONTROLLERS = {
     "path_following": ["wlos_guidance", "configuration_controller", "dynamic_controller",
                        "thrust_allocation"],
@@ -688,7 +688,7 @@ def _wait_recorder_settled(bag: Path, timeout: float = SETTLE_TIMEOUT) -> None:
 
 @dataclass(frozen=True)
 class RecorderReport:
-    """What the recorder's status says it has recorded (see usm_msgs_py.recorder_node)."""
+    """What the recorder's status says it has recorded (see usm_msgs_py.usm_recorder)."""
     messages: dict[str, int]            # recorded topic -> messages recorded
     status_from: frozenset[str]         # nodes whose /usm/status was recorded
 

@@ -1,14 +1,11 @@
-"""Base of the controller nodes in the simulator's lockstep (ARCHITECTURE.md, "Time").
+"""Base of the controller nodes in the simulator's lockstep (docs/architecture.md).
 
 A :class:`LockstepNode` builds its :class:`~usm_motion_control.kinematics.UsmKinematics`
 from ``/robot_description`` (URDF, transient-local) and feeds its stamped
 inputs to a :class:`~usm_msgs_py.lockstep.StampMatcher`. For every stamp the
 matcher releases, :meth:`LockstepNode.on_tick` computes once and answers with
-:meth:`LockstepNode.send`. The simulator re-publishes the t_0 state at start-up
-until every command arrived, and a first answer can be lost before a
-subscriber matched: a trigger input carrying the stamp last answered is
-answered again with the same messages, without computing (integrators are
-never fed twice).
+:meth:`LockstepNode.send`; a trigger input carrying the stamp last answered gets
+the same answer again (:class:`~usm_msgs_py.lockstep.AnswerCache`).
 
 Every answer may carry a ``/usm/status``; :class:`~usm_msgs_py.status_rate.StatusRate`
 lets through one per ``status_period`` of simulated time and any that changes
@@ -33,7 +30,7 @@ from std_msgs.msg import String
 
 from usm_msgs_py import contract
 from usm_msgs_py.convert import status_array, time_from_msg
-from usm_msgs_py.lockstep import StampMatcher
+from usm_msgs_py.lockstep import AnswerCache, StampMatcher
 from usm_msgs_py.node_tools import declare
 from usm_msgs_py.status_rate import StatusRate
 
@@ -76,7 +73,7 @@ class LockstepNode(Node):
         self.warn_without_model = warn_without_model
         self.kin: UsmKinematics | None = None
         self.matcher: StampMatcher | None = None
-        self._answer: tuple[int, tuple[tuple[Publisher, Any], ...]] | None = None
+        self.answer = AnswerCache()
         self.pub_status = self.create_publisher(DiagnosticArray, contract.STATUS,
                                                 contract.STATUS_QOS)
         self.create_subscription(String, contract.ROBOT_DESCRIPTION, self._on_description,
@@ -110,10 +107,7 @@ class LockstepNode(Node):
     def send(self, stamp: int, *outputs: tuple[Publisher, Any] | None) -> None:
         """Publish ``(publisher, message)`` pairs (None: nothing) as the answer to
         ``stamp``; they are re-sent when the trigger input repeats that stamp."""
-        sent = tuple(o for o in outputs if o is not None)
-        self._answer = (stamp, sent)
-        for publisher, msg in sent:
-            publisher.publish(msg)
+        self.answer.send(stamp, outputs)
 
     def status(self, stamp: int, values: Mapping[str, str], message: str,
                level: bytes = DiagnosticStatus.OK) -> tuple[Publisher, DiagnosticArray] | None:
@@ -140,9 +134,7 @@ class LockstepNode(Node):
         if not self.ready():
             return
         stamp = time_from_msg(msg.header.stamp)
-        if name == self.matcher.trigger and self._answer is not None and stamp == self._answer[0]:
-            for publisher, out in self._answer[1]:      # answered already: the same again
-                publisher.publish(out)
+        if name == self.matcher.trigger and self.answer.resend(stamp):
             return
         released = self.matcher.add(name, stamp, msg)
         if released is not None:

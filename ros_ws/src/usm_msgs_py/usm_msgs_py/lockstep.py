@@ -9,11 +9,47 @@ inputs that carry the same stamp, and must stamp its output with it.
 returns a complete set as soon as one exists for a stamp newer than the last
 one used. With ``exact=False`` (real-time mode) it instead pairs the newest
 message of the trigger input with the newest of the others.
+
+:class:`AnswerCache` keeps a node's answer to the stamp it computed last. At
+start-up the simulator re-publishes the t_0 state until every command arrived,
+and a first answer can be lost before a subscriber matched: a node computes
+each stamp once (integrators are never fed twice) and answers a repeat of it
+with the same messages.
 """
 from __future__ import annotations
 
 from collections import OrderedDict
-from typing import Any
+from collections.abc import Iterable
+from typing import Any, Protocol
+
+
+class _Publisher(Protocol):
+    def publish(self, msg: Any) -> None: ...
+
+
+class AnswerCache:
+    """The messages a node sent as its answer to ``stamp`` (ns), to send again."""
+
+    def __init__(self) -> None:
+        self.stamp: int | None = None
+        self._sent: tuple[tuple[_Publisher, Any], ...] = ()
+
+    def send(self, stamp: int, outputs: Iterable[tuple[_Publisher, Any] | None]) -> None:
+        """Publish the ``(publisher, message)`` pairs (None: nothing) as the answer to ``stamp``."""
+        self.stamp = stamp
+        self._sent = tuple(o for o in outputs if o is not None)
+        self._publish()
+
+    def resend(self, stamp: int) -> bool:
+        """Publish the answer again if ``stamp`` is the stamp answered last; whether it was."""
+        if self.stamp is None or stamp != self.stamp:
+            return False
+        self._publish()
+        return True
+
+    def _publish(self) -> None:
+        for publisher, msg in self._sent:
+            publisher.publish(msg)
 
 
 class StampMatcher:

@@ -49,11 +49,14 @@ def declare(node: Node, name: str, default: Any, description: str,
     descriptor = ParameterDescriptor(description=description, read_only=read_only)
     # A float parameter given as an integer ("gain: 3" in a params file or a
     # scenario) would be rejected by rclpy as the wrong type; take it as 3.0.
-    override = node._parameter_overrides.get(name)
+    # The override is read by a first, untyped declaration, then undeclared.
     ignore_override = False
-    if (isinstance(default, float) and override is not None
-            and override.type_ == Parameter.Type.INTEGER):
-        default, ignore_override = float(override.value), True
+    if isinstance(default, float):
+        given = node.declare_parameter(name, default,
+                                       ParameterDescriptor(dynamic_typing=True)).value
+        node.undeclare_parameter(name)
+        if isinstance(given, int) and not isinstance(given, bool):
+            default, ignore_override = float(given), True
     if low is not None and high is not None:
         if isinstance(default, bool):
             raise TypeError(f"{name}: a boolean parameter has no range")

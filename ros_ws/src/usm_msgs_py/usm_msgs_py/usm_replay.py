@@ -33,7 +33,7 @@ from rosgraph_msgs.msg import Clock
 from .bag import bag_info, read_raw
 from .contract import CLOCK, LATCHED_QOS, STATE_QOS, TOPICS
 from .node_tools import run_node
-from .recorder_node import message_class
+from .usm_recorder import message_class
 
 
 class ReplayNode(Node):

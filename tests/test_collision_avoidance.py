@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from usm_guidance.ca_planner import (CaParams, CapParams, CaPlanner, GoalRejected,
+from usm_guidance.collision_avoidance import (CaParams, CapParams, CaPlanner, GoalRejected,
                                      ObstacleClearanceTask, WholeBodyParams, speed_scale)
 from usm_guidance.obstacle_distance import ObstacleSet
 from usm_motion_control.kinematics import UsmKinematics

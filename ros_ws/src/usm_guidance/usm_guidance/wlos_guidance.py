@@ -35,12 +35,14 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import TwistStamped, Vector3Stamped
 from nav_msgs.msg import Odometry, Path
 from rclpy.node import Node
+from rclpy.publisher import Publisher
 from scipy.spatial.transform import Rotation
 
 from usm_msgs_py import contract
 from usm_msgs_py.convert import (finite, header, odometry_from_msg, path_from_msg,
                                  path_to_msg, status_array, time_from_msg, twist_stamped_to_msg,
                                  vector3_to_msg)
+from usm_msgs_py.lockstep import AnswerCache
 from usm_msgs_py.node_tools import declare, run_node
 from usm_msgs_py.status_rate import StatusRate
 
@@ -93,8 +95,7 @@ class WlosNode(Node):
             self.get_logger().fatal(str(error))
             raise SystemExit(2) from None
         self.look_ahead = params.look_ahead
-        self.last_stamp: int | None = None
-        self.last_outputs: tuple | None = None
+        self.answer = AnswerCache()
         self.pub_cmd = self.create_publisher(TwistStamped, contract.CMD_VEL, contract.COMMAND_QOS)
         self.pub_los = self.create_publisher(Vector3Stamped, contract.LOS, contract.STATE_QOS)
         self.pub_path_active = self.create_publisher(Path, contract.PATH_ACTIVE,
@@ -122,12 +123,8 @@ class WlosNode(Node):
 
     def on_odom(self, msg: Odometry) -> None:
         stamp = time_from_msg(msg.header.stamp)
-        if self.last_stamp is not None and stamp <= self.last_stamp:
-            # Each stamp is computed once. The simulator re-sends the t_0 state
-            # until every command arrived (startup): re-send the same outputs, so
-            # a downstream node that was not ready the first time gets them.
-            if stamp == self.last_stamp and self.last_outputs is not None:
-                self._send()
+        if self.answer.stamp is not None and stamp <= self.answer.stamp:
+            self.answer.resend(stamp)          # each stamp is computed once
             return
         if self.wait_for_path and self.guidance.waypoints is None and not self.guidance.stopping:
             self.get_logger().info("waiting for a path on /usm/path before answering odometry",
@@ -138,25 +135,17 @@ class WlosNode(Node):
             self.get_logger().warning("odometry with a non-finite pose ignored",
                                       throttle_duration_sec=1.0)
             return
-        self.last_stamp = stamp
         out = self.guidance.update(position, Rotation.from_quat(quat), stamp * 1e-9)
         if out is None:
             cmd, los = np.zeros(6), np.array([self.look_ahead, 0.0, 0.0])
         else:
             cmd, los = out.cmd_vel, out.los_base
-        self.last_outputs = (twist_stamped_to_msg(stamp, cmd),
-                             Vector3Stamped(header=header(stamp, contract.BASE_FRAME),
-                                            vector=vector3_to_msg(los)),
-                             self._status(stamp, out))
-        self._send()
+        self.answer.send(stamp, ((self.pub_cmd, twist_stamped_to_msg(stamp, cmd)),
+                                 (self.pub_los, Vector3Stamped(header=header(stamp, contract.BASE_FRAME),
+                                                               vector=vector3_to_msg(los))),
+                                 self._status(stamp, out)))
 
-    def _send(self) -> None:
-        for publisher, out_msg in zip((self.pub_cmd, self.pub_los, self.pub_status),
-                                      self.last_outputs):
-            if out_msg is not None:
-                publisher.publish(out_msg)
-
-    def _status(self, stamp: int, out: WlosOutput | None) -> DiagnosticArray | None:
+    def _status(self, stamp: int, out: WlosOutput | None) -> tuple[Publisher, DiagnosticArray] | None:
         if out is None:
             values = {"path_complete": "false", "waypoints": "0"}
             level, message = DiagnosticStatus.WARN, "no path"
@@ -177,7 +166,7 @@ class WlosNode(Node):
                 message = "path complete" if out.path_complete else "following"
         if not self.status_rate.due(stamp, level, message, values):
             return None
-        return status_array(NODE_NAME, stamp, values, message, level)
+        return self.pub_status, status_array(NODE_NAME, stamp, values, message, level)
 
 
 def main() -> int:

@@ -1,4 +1,4 @@
-"""ROS 2 node ``usm_sim`` (executable ``usm_sim_node``): the MuJoCo simulator.
+"""ROS 2 node ``usm_sim`` (executable ``usm_sim``): the MuJoCo simulator.
 
 A thin adapter over :class:`usm_sim.simulation.Simulation`. The physics runs
 in a stepping thread; the executor (``run_node``) serves the command

@@ -1,4 +1,4 @@
-"""usm_guidance.foxglove_node: a WebSocket client sees the live scene of a realtime graph."""
+"""usm_guidance.usm_foxglove: a WebSocket client sees the live scene of a realtime graph."""
 from __future__ import annotations
 
 import json

@@ -1,4 +1,4 @@
-"""usm_sim_node against a test client: real node process, real physics, own ROS domain.
+"""usm_sim against a test client: real node process, real physics, own ROS domain.
 
 The client (in-process rclpy, fresh Context per test) plays the controllers:
 it answers every odometry message stamped t_k with commands stamped t_k, as
@@ -24,7 +24,7 @@ from visualization_msgs.msg import MarkerArray
 
 from usm_msgs_py import contract as c
 from usm_msgs_py.convert import joint_state_to_msg, odometry_from_msg, time_from_msg
-from usm_msgs_py.recorder_node import recording_qos
+from usm_msgs_py.usm_recorder import recording_qos
 
 pytestmark = pytest.mark.integration
 
@@ -54,7 +54,7 @@ def start_sim(nodes, scenario: str, **params):
         elif isinstance(value, bool):
             value = str(value).lower()
         args += ["-p", f"{key}:={value}"]
-    return nodes.start("usm_sim_node", *args)
+    return nodes.start("usm_sim", *args)
 
 
 class SimClient:
@@ -117,7 +117,7 @@ class SimClient:
         deadline = time.monotonic() + timeout
         while not done():
             if proc is not None and proc.poll() is not None:
-                pytest.fail(f"usm_sim_node exited with {proc.returncode}")
+                pytest.fail(f"usm_sim exited with {proc.returncode}")
             if time.monotonic() > deadline:
                 pytest.fail(f"timed out after {timeout} s (last odometry stamp "
                             f"{self.last_stamp / NS:.2f} s)")
@@ -200,7 +200,7 @@ def test_current_carries_idle_robot(nodes, client_factory, tmp_path):
     client.spin_until(lambda: client.last_stamp >= 15 * NS, 60.0, proc)
     proc.terminate()                                       # SIGTERM: clean exit
     assert proc.wait(15.0) == 0
-    assert "no DISPLAY" in (tmp_path / "usm_sim_node.log").read_text()   # viewer skipped
+    assert "no DISPLAY" in (tmp_path / "usm_sim.log").read_text()   # viewer skipped
     position, _, twist = client.odom[15 * NS]
     print(f"after 15 s in a 0.2 m/s current: y = {position[1]:.2f} m, sway {twist[1]:.3f} m/s")
     assert twist[1] > 0.15 and position[1] > 1.5
