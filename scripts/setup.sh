@@ -7,7 +7,7 @@ root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
 venv="$root/.venv"
 stamp="$venv/.usm-setup-stamp"
-packages=(usm_msgs_py usm_sim usm_motion_control usm_guidance)
+packages=(usm_msgs_py usm_sim usm_motion_control usm_guidance usm_bringup)
 
 # Everything that changes what gets installed goes into the fingerprint.
 fingerprint() {

@@ -4,7 +4,7 @@
 #   scripts/sweep.sh SCENARIO --grid NODE.PARAM=V1,V2,... [--grid ...] [--repeat N] --out DIR
 #                    [--workers N] [--ray ADDRESS|local] [--keep-bags]
 #   scripts/sweep.sh --study studies/FILE.yaml --out DIR [--workers N]
-# Started again with the same --out it runs only what is missing. See usm_guidance/sweep.py.
+# Started again with the same --out it runs only what is missing. See usm_bringup/sweep.py.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 "$root/scripts/setup.sh" >/dev/null

@@ -179,7 +179,7 @@ SCENARIO_FILES: list[tuple[str, bytes, str]] = [
 
 def _check_scenario(data: Any, tmp_path: Path) -> str:
     """The refusal of the loader + robot + pre-start geometry checks, or '' if accepted."""
-    from usm_guidance.scenario_checks import check_geometry
+    from usm_bringup.scenario_checks import check_geometry
     from usm_msgs_py.scenario import ScenarioError
     from usm_sim.scenarios import open_scenario
     path = tmp_path / "case.yaml"
@@ -244,7 +244,7 @@ RUNNER: list[tuple[str, list[str], str]] = [
 
 @pytest.mark.parametrize("what,argv,expected", RUNNER, ids=[c[0] for c in RUNNER])
 def test_runner_refuses_before_starting_anything(what, argv, expected, tmp_path, capsys):
-    from usm_guidance import run_scenario
+    from usm_bringup import run_scenario
     (tmp_path / "bin.yaml").write_bytes(bytes(range(256)))
     (tmp_path / "used" / "bag").mkdir(parents=True)
     argv = [a.replace("{tmp}", str(tmp_path)) for a in argv]
@@ -265,7 +265,7 @@ AUDIT = ["goal at a sphere's centre", "start inside a sphere, at its centre",
 def test_audit_scenarios_are_refused_by_the_runner_before_anything_starts(what, tmp_path,
                                                                           capsys):
     """The audit's cases (issue 16), as scenario files given to run_scenario.sh."""
-    from usm_guidance import run_scenario
+    from usm_bringup import run_scenario
     _, base, edits, expected = next(c for c in SCENARIO_EDITS if c[0] == what)
     path = tmp_path / "audit.yaml"
     path.write_text(yaml.safe_dump(_edit(base, edits)))

@@ -1,4 +1,4 @@
-"""usm_guidance.live_graph (scripts/graph.sh): the live graph fails safe and stops on Ctrl-C.
+"""usm_bringup.live_graph (scripts/graph.sh): the live graph fails safe and stops on Ctrl-C.
 
 Real processes: the realtime simulator and every path-following controller.
 """

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 import yaml
 
-from usm_guidance import run_scenario
+from usm_bringup import run_scenario
 from usm_sim.scenarios import scenarios_dir
 
 REPO = Path(__file__).resolve().parents[1]

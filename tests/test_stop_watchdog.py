@@ -173,7 +173,7 @@ def test_disarmed_watchdog_lets_a_slow_clean_up_finish():
 @pytest.mark.integration
 def test_runner_stuck_in_c_stops_within_bound(ros_env, tmp_path):
     script = textwrap.dedent(f"""
-        import usm_guidance.run_scenario as runner
+        import usm_bringup.run_scenario as runner
 
         class StuckWatcher:
             def __init__(self, scenario):

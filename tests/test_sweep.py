@@ -1,4 +1,4 @@
-"""usm_guidance.sweep (scripts/sweep.sh): parallel lockstep runs give the table of serial
+"""usm_bringup.sweep (scripts/sweep.sh): parallel lockstep runs give the table of serial
 ones, locally and on a local Ray instance; a sweep resumes; a failed run is reported."""
 from __future__ import annotations
 
@@ -12,9 +12,9 @@ import pytest
 import yaml
 
 from conftest import REPO
-from usm_guidance.run_scenario import RunError
-from usm_guidance.sweep import grid_runs, parse_grid, split_values
-from usm_guidance.sweep_plots import pareto_front
+from usm_bringup.run_scenario import RunError
+from usm_bringup.sweep import grid_runs, parse_grid, split_values
+from usm_bringup.sweep_plots import pareto_front
 from usm_sim.scenarios import scenarios_dir
 
 GRID = ["wlos_guidance.look_ahead=2.0,4.0", "configuration_controller.k_ik=0.3,0.6"]
@@ -104,7 +104,7 @@ def test_a_failed_run_is_reported_and_does_not_stop_the_sweep(tmp_path):
 
 
 def test_study_files_are_checked(tmp_path):
-    from usm_guidance.sweep import load_study
+    from usm_bringup.sweep import load_study
     for study in sorted((REPO / "studies").glob("*.yaml")):
         scenario, grid, repeat = load_study(study)
         assert grid and repeat >= 1 and (scenarios_dir() / f"{scenario}.yaml").is_file()

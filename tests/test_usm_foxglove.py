@@ -64,6 +64,6 @@ def test_client_receives_channels_and_scene_updates(ros_env, tmp_path):
 
 
 def test_runner_refuses_foxglove_without_realtime(tmp_path, capsys):
-    from usm_guidance import run_scenario
+    from usm_bringup import run_scenario
     assert run_scenario.main(["straight_line", "--out", str(tmp_path / "o"), "--foxglove"]) == 2
     assert "--foxglove needs --realtime" in capsys.readouterr().err

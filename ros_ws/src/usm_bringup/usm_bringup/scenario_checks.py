@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from usm_msgs_py.scenario import Scenario, ScenarioError
 
-from .obstacle_distance import ObstacleSet
+from usm_guidance.obstacle_distance import ObstacleSet
 
 
 def check_geometry(scenario: Scenario) -> None:

@@ -1,4 +1,4 @@
-"""The figures of a sweep (``results.csv`` of :mod:`usm_guidance.sweep`), as PNGs.
+"""The figures of a sweep (``results.csv`` of :mod:`usm_bringup.sweep`), as PNGs.
 
 * ``heatmap_<metric>.png``: with exactly two grid parameters, each chosen metric
   over the grid (the mean of the repeats), its value written in each cell;

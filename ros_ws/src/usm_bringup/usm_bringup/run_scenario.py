@@ -113,7 +113,7 @@ NODES = {
                                   "usm_motion_control.thrust_allocation",
                                   "ThrustAllocationNode"),
 }
-COMPOSED = NodeSpec("usm_composed", "usm_composed", "usm_guidance.composed", "")
+COMPOSED = NodeSpec("usm_composed", "usm_composed", "usm_bringup.composed", "")
 FOXGLOVE = NodeSpec("usm_foxglove", "usm_foxglove", "usm_guidance.usm_foxglove", "FoxgloveNode")
 CONTROLLERS = {
     "path_following": ["wlos_guidance", "configuration_controller", "dynamic_controller",

@@ -19,7 +19,7 @@ does not stop the others. Progress after every run: done, failed, running, ETA.
 
 Output: ``DIR/results.csv`` (run, status, the parameters, then every metric,
 per-CAP mappings flattened to ``min_cap_distance.cap_head``), and plots in
-``DIR/plots/`` (:mod:`usm_guidance.sweep_plots`). A study file is a YAML
+``DIR/plots/`` (:mod:`usm_bringup.sweep_plots`). A study file is a YAML
 mapping ``{scenario, grid: {NODE.PARAM: [values]}, repeat}``.
 """
 from __future__ import annotations
