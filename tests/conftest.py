@@ -1,6 +1,11 @@
 """Shared test fixtures: an isolated ROS domain per test, node subprocesses,
 and a base for in-process probe nodes.
 
+Lanes: a test that starts a process or a DDS participant is ``integration``
+(every test taking ``ros_env`` or ``nodes`` is marked so here); the others are
+the fast lane (``scripts/test.sh --fast``), where starting a process or
+``rclpy.init`` fails the test and says to mark it.
+
 Every test that touches DDS takes ``ros_env``: a ROS_DOMAIN_ID of its own
 (held with a file lock, so parallel pytest workers and parallel pytest runs
 never share one), discovery on localhost only, and UDP transport (killed
@@ -9,7 +14,6 @@ processes then leave no stale shared-memory files behind).
 from __future__ import annotations
 
 import os
-import signal
 import subprocess
 import sys
 import time
@@ -21,9 +25,31 @@ import pytest
 # module imports mujoco.
 os.environ.setdefault("MUJOCO_GL", "egl")
 
+from usm_bringup.processes import Processes
 from usm_msgs_py.ros_domain import claim_domain, isolated_environment
 
 REPO = Path(__file__).resolve().parents[1]
+_DDS_FIXTURES = {"ros_env", "nodes"}
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    for item in items:
+        if _DDS_FIXTURES & set(getattr(item, "fixturenames", ())):
+            item.add_marker(pytest.mark.integration)
+
+
+@pytest.fixture(autouse=True)
+def _fast_lane_starts_nothing(request, monkeypatch):
+    """Outside ``integration``: no process, no DDS participant."""
+    if request.node.get_closest_marker("integration") is not None:
+        return
+    import rclpy
+
+    def refuse(*_args, **_kwargs):
+        raise AssertionError(f"{request.node.nodeid} starts a process or a DDS participant: "
+                             f"mark it @pytest.mark.integration")
+    monkeypatch.setattr(subprocess.Popen, "__init__", refuse)
+    monkeypatch.setattr(rclpy, "init", refuse)
 VENV_BIN = Path(sys.executable).parent
 
 
@@ -45,39 +71,11 @@ def ros_env(monkeypatch):
         lock.close()
 
 
-class NodeProcesses:
-    """Start console-script nodes as subprocesses; stop them all on teardown."""
-
-    def __init__(self, env: dict[str, str], log_dir: Path) -> None:
-        self.env, self.log_dir = env, log_dir
-        self.procs: list[subprocess.Popen] = []
-
-    def start(self, executable: str, *args: str, log_name: str | None = None) -> subprocess.Popen:
-        log = open(self.log_dir / f"{log_name or executable}.log", "w")
-        proc = subprocess.Popen([str(VENV_BIN / executable), *args], env=self.env,
-                                stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
-        self.procs.append(proc)
-        return proc
-
-    def stop(self, proc: subprocess.Popen, timeout: float = 10.0) -> int:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGINT)
-            try:
-                proc.wait(timeout)
-            except subprocess.TimeoutExpired:
-                os.killpg(proc.pid, signal.SIGKILL)
-                proc.wait()
-        return proc.returncode
-
-    def stop_all(self) -> None:
-        for proc in reversed(self.procs):
-            self.stop(proc)
-
-
 @pytest.fixture
 def nodes(ros_env, tmp_path):
-    """Start node executables in the test's ROS domain: ``nodes.start("usm_sim", ...)``."""
-    manager = NodeProcesses(ros_env, tmp_path)
+    """Start node executables in the test's ROS domain: ``nodes.start("usm_sim", ...)``
+    gives the :class:`usm_bringup.processes.Child`; every one is stopped on teardown."""
+    manager = Processes(ros_env, tmp_path)
     try:
         yield manager
     finally:

@@ -366,6 +366,7 @@ def test_reasons_name_the_missing_input_or_an_unreached_state(tmp_path):
     assert reasons["min_cap_distance"] == "no /robot_description"
 
 
+@pytest.mark.integration
 @pytest.mark.parametrize("make", ["folder", "garbage", "missing"])
 def test_not_a_bag_is_refused_by_name(tmp_path, capsys, make):
     from usm_guidance.analysis.cli import analyze_main, compare_main
@@ -384,6 +385,7 @@ def test_not_a_bag_is_refused_by_name(tmp_path, capsys, make):
     assert "Traceback" not in capsys.readouterr().err
 
 
+@pytest.mark.integration
 def test_compare_refuses_a_run_that_failed_before_it_started(tmp_path, capsys):
     from usm_guidance.analysis.cli import compare_main
     straight_run(tmp_path / "good")

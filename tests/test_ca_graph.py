@@ -94,7 +94,7 @@ class _Probe(InProcessProbe):
 def test_ca_planner_node_outputs_every_tick_and_rejects_bad_goals(nodes):
     proc = nodes.start("ca_planner", "--ros-args", "-p", "status_period:=0.0", "-p", "caps:=[cap_head, cap_base, cap_tail]",
                        "-p", "cap_head.r_o:=1.2", "-p", "max_linear_speed:=0.4",
-                       "-p", "wait_for_goal:=true", log_name="ca")
+                       "-p", "wait_for_goal:=true", name="ca")
     probe = _Probe()
     try:
         probe.pub_description.publish(String(data=to_urdf(load_description())))
@@ -145,7 +145,7 @@ def test_ca_planner_node_outputs_every_tick_and_rejects_bad_goals(nodes):
         np.testing.assert_array_equal(twist, np.zeros(6))
     finally:
         probe.close()
-    assert proc.poll() is None                               # still running
+    assert proc.proc.poll() is None                               # still running
     log = (nodes.log_dir / "ca.log").read_text()
     assert log.count("goal rejected: not finite") == 2
     assert "is inside obstacle 0" in log

@@ -37,6 +37,7 @@ def test_sphere(point, distance, surface):
     assert c.obstacle_index == 0
 
 
+@pytest.mark.integration
 def test_a_query_at_a_sphere_centre_returns():
     """fcl's GJK spins forever on concentric spheres; spheres are closed forms here.
     Run in a child process, so that a regression fails this test instead of hanging

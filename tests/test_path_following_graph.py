@@ -132,7 +132,7 @@ class _Probe(InProcessProbe):
 
 def test_wlos_node_outputs_every_tick_and_handles_paths(nodes):
     proc = nodes.start("wlos_guidance", "--ros-args", "-p", "status_period:=0.0", "-p", "surge_speed:=0.4",
-                       "-p", "look_ahead:=3.0", log_name="wlos")
+                       "-p", "look_ahead:=3.0", name="wlos")
     probe = _Probe()
     try:
         assert probe.spin_until(lambda: probe.pub_odom.get_subscription_count() > 0
@@ -190,14 +190,14 @@ def test_wlos_node_outputs_every_tick_and_handles_paths(nodes):
         assert probe.cmd[6_000_000][0] == pytest.approx(-0.3 * 0.5)   # back, K_hold 0.3
     finally:
         probe.close()
-    assert proc.poll() is None                               # still running
+    assert proc.proc.poll() is None                               # still running
     log = (nodes.log_dir / "wlos.log").read_text()
     assert "segment 0 (waypoint 0 to 1) is 0 m long" in log and "not finite" in log
     assert "empty path: stopping" in log
 
 
 def test_wlos_node_waits_for_the_path_when_asked(nodes):
-    nodes.start("wlos_guidance", "--ros-args", "-p", "wait_for_path:=true", log_name="wlos_wait")
+    nodes.start("wlos_guidance", "--ros-args", "-p", "wait_for_path:=true", name="wlos_wait")
     probe = _Probe()
     try:
         assert probe.spin_until(lambda: probe.pub_odom.get_subscription_count() > 0)
@@ -224,7 +224,7 @@ def test_configuration_controller_node_one_command_per_stamp(nodes, enabled):
     from usm_sim.urdf import to_urdf
 
     proc = nodes.start("configuration_controller", "--ros-args", "-p", "status_period:=0.0",
-                       "-p", f"enabled:={str(enabled).lower()}", log_name="cc")
+                       "-p", f"enabled:={str(enabled).lower()}", name="cc")
     ctx = Context()
     rclpy.init(context=ctx)
     node = rclpy.create_node("cc_probe", context=ctx)
@@ -274,7 +274,7 @@ def test_configuration_controller_node_one_command_per_stamp(nodes, enabled):
         executor.shutdown()
         node.destroy_node()
         rclpy.shutdown(context=ctx)
-    assert proc.poll() is None
+    assert proc.proc.poll() is None
 
 
 def test_paths_replaced_mid_run_and_an_empty_path_stop_the_robot(nodes, tmp_path):
@@ -290,7 +290,7 @@ def test_paths_replaced_mid_run_and_an_empty_path_stop_the_robot(nodes, tmp_path
     nodes.start("thrust_allocation", "--ros-args", "-p", "use_sim_time:=true")
     nodes.start("dynamic_controller", "--ros-args", "-p", "use_sim_time:=true", *gains)
     wlos = nodes.start("wlos_guidance", "--ros-args", "-p", "use_sim_time:=true", "-p", "status_period:=0.0",
-                       "-p", "wait_for_path:=true", log_name="wlos")
+                       "-p", "wait_for_path:=true", name="wlos")
     probe = _Probe()
     path_a = np.array([[0.0, 0.0, -5.0], [60.0, 0.0, -5.0]])
     path_b = np.array([[-10.0, 10.0, -5.0], [0.0, 2.0, -5.0], [60.0, 2.0, -5.0]])
@@ -303,7 +303,7 @@ def test_paths_replaced_mid_run_and_an_empty_path_stop_the_robot(nodes, tmp_path
     try:
         probe.pub_path.publish(path_to_msg(0, path_a))
         sim = nodes.start("usm_sim", "--ros-args", "-p", f"scenario:={scenario}",
-                          "-p", "expected_commands:=[/usm/thrust_cmd]", log_name="sim")
+                          "-p", "expected_commands:=[/usm/thrust_cmd]", name="sim")
 
         def now() -> int:
             return max(positions, default=-1)
@@ -332,7 +332,7 @@ def test_paths_replaced_mid_run_and_an_empty_path_stop_the_robot(nodes, tmp_path
         drift = np.linalg.norm(np.diff(last, axis=0), axis=1).sum()
         assert drift < 0.05, f"still moving when held: {drift:.3f} m in the last 5 s"
         assert np.linalg.norm(last[-1] - positions[held_from]) < 3.0    # stopped nearby
-        assert sim.poll() is None and wlos.poll() is None
+        assert sim.proc.poll() is None and wlos.proc.poll() is None
     finally:
         probe.close()
     log = (nodes.log_dir / "wlos.log").read_text()

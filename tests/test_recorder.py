@@ -247,8 +247,8 @@ def test_sigkill_mid_recording_leaves_a_readable_bag(nodes, ros_node, tmp_path):
     _wait_recorded(bag, {contract.CLOCK: 200})    # a flush has put all 200 on disk
     for k in range(200, 220):            # still in flight when the recorder dies
         pubs[contract.CLOCK].publish(sample_messages(k)[contract.CLOCK])
-    os.killpg(rec.pid, signal.SIGKILL)
-    rec.wait()
+    os.killpg(rec.proc.pid, signal.SIGKILL)
+    rec.proc.wait()
     secs = [m.msg.clock.nanosec for m in read_bag(bag, [contract.CLOCK])]
     assert len(secs) >= 200
     assert secs[:200] == [1_000_000 * (k + 1) for k in range(200)]
@@ -262,7 +262,7 @@ def test_existing_output_folder_is_refused_with_a_message(nodes, tmp_path):
     bag.mkdir()
     (bag / "keep.txt").write_text("earlier run")
     rec = nodes.start("usm_recorder", "--ros-args", "-p", f"output:={bag}")
-    assert rec.wait(timeout=30) == 2
+    assert rec.proc.wait(timeout=30) == 2
     log = (tmp_path / "usm_recorder.log").read_text()
     assert "exists already" in log and "Traceback" not in log, log
     assert [p.name for p in bag.iterdir()] == ["keep.txt"]

@@ -57,11 +57,11 @@ def listener(ros_env):
 
 def _spin_until_exit(executor, proc, timeout=60.0):
     deadline = time.monotonic() + timeout
-    while proc.poll() is None and time.monotonic() < deadline:
+    while proc.proc.poll() is None and time.monotonic() < deadline:
         executor.spin_once(timeout_sec=0.05)
     for _ in range(20):
         executor.spin_once(timeout_sec=0.05)
-    assert proc.poll() == 0
+    assert proc.proc.poll() == 0
 
 
 @pytest.mark.parametrize("with_clock", [True, False])

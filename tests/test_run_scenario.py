@@ -14,6 +14,8 @@ import pytest
 import yaml
 
 from usm_bringup import run_scenario
+from usm_bringup.graph import NodeSpec
+from usm_bringup.run_scenario import recorded_counts
 from usm_sim.scenarios import scenarios_dir
 
 REPO = Path(__file__).resolve().parents[1]
@@ -60,60 +62,6 @@ def wait_for(condition, timeout: float, what: str) -> None:
         time.sleep(0.1)
 
 
-def test_set_overrides_parse_yaml_scalars_and_merge_over_scenario(tmp_path):
-    over = run_scenario.parse_overrides(["wlos_guidance.look_ahead=2.5", "usm_recorder.topics=[/clock, /usm/odom]",
-                                         "configuration_controller.enabled=false",
-                                         "usm_sim.control_period=0.1"])
-    assert over == {"wlos_guidance": {"look_ahead": 2.5},
-                    "usm_recorder": {"topics": ["/clock", "/usm/odom"]},
-                    "configuration_controller": {"enabled": False},
-                    "usm_sim": {"control_period": 0.1}}
-    from usm_sim.scenarios import open_scenario
-    scenario = open_scenario("straight_line")
-    params = run_scenario.node_parameters(scenario, over, ["wlos_guidance", "usm_sim"])
-    assert params["wlos_guidance"]["surge_speed"] == scenario.path.speed
-    assert params["wlos_guidance"]["look_ahead"] == 2.5
-    f = tmp_path / "p.yaml"
-    run_scenario.write_params_file(f, "wlos_guidance", params["wlos_guidance"])
-    assert yaml.safe_load(f.read_text()) == {"wlos_guidance": {"ros__parameters": params["wlos_guidance"]}}
-    for bad in (["nodot=1"], ["wlos_guidance.x"], ["no_such_node.x=1"]):
-        with pytest.raises(run_scenario.RunError) as exc:
-            run_scenario.parse_overrides(bad)
-        assert exc.value.code == 2
-
-
-def test_release_waits_for_a_recorded_message_of_every_publisher():
-    """The gate before the simulator is released: a message recorded on a topic stands
-    for its publisher only when one node of the mode publishes it (all but /usm/status)."""
-    from usm_msgs_py import contract
-    Report = run_scenario.RecorderReport
-    graphs = [run_scenario.Graph(c, {}) for c in run_scenario.CONTROLLERS.values()]
-    graphs.append(run_scenario.Graph(run_scenario.FILTERED_PATH_FOLLOWING,
-                                     run_scenario.FILTER_REMAPS))
-    for graph in graphs:
-        started = [run_scenario.RECORDER, run_scenario.SIM, *graph.controllers]
-        topics = [t for n in started for t in graph.published_by(n) if t != contract.STATUS]
-        assert len(topics) == len(set(topics)), graph.controllers
-    started = [run_scenario.RECORDER, run_scenario.SIM, *run_scenario.CONTROLLERS["collision_avoidance"]]
-    recorded = {t: 3 for t in contract.TOPICS}
-    everyone = frozenset(started)
-
-    def missing(messages, status_from):
-        return run_scenario.recorder_missing(Report(messages, status_from), started, contract.GOAL)
-    assert missing(recorded, everyone) == []
-    assert run_scenario.recorder_missing(None, started, contract.GOAL) == ["the recorder's status"]
-    assert missing(recorded | {contract.JOINT_CMD: 0}, everyone) == ["a message on /usm/joint_cmd"]
-    assert missing(recorded | {contract.GOAL: 0}, everyone) == ["a message on /usm/goal"]
-    assert missing(recorded, everyone - {"ca_planner"}) == ["a status of ca_planner"]
-    # topics the recorder does not record are not waited for; nor are other nodes' topics
-    assert missing({contract.ODOM: 1, contract.CLOCK: 1}, frozenset()) == []
-    assert missing(recorded | {contract.LOS: 0}, everyone) == []
-    values = {"messages//usm/odom": "4", "publishers//usm/odom": "1", "status_from": "a,b",
-              "messages": "9", "bag": "/x"}
-    assert Report.from_values(values) == Report({contract.ODOM: 4}, frozenset({"a", "b"}))
-    assert Report.from_values({}).status_from == frozenset()
-
-
 def test_bad_scenario_and_missing_node_fail_clearly(tmp_path, capsys, monkeypatch):
     bad = tmp_path / "bad.yaml"
     bad.write_text("name: x\nmode: path_following\nduration: -1\n")
@@ -122,11 +70,11 @@ def test_bad_scenario_and_missing_node_fail_clearly(tmp_path, capsys, monkeypatc
     # a mode whose node module does not exist (yet) names it and starts nothing
     spec = run_scenario.NODES["ca_planner"]
     monkeypatch.setitem(run_scenario.NODES, "ca_planner",
-                        run_scenario.NodeSpec(spec.name, spec.executable, "usm_guidance.not_written_yet",
-                                             spec.node_class))
+                        NodeSpec(spec.name, "usm_not_written_yet", spec.node_class,
+                                 spec.publishes, spec.ready_topic))
     assert run_scenario.main(["single_obstacle_head_only", "--out", str(tmp_path / "o2")]) == 2
     err = capsys.readouterr().err
-    assert "ca_planner (usm_guidance.not_written_yet)" in err and "do not exist yet" in err
+    assert "ca_planner (usm_not_written_yet.ca_planner)" in err and "do not exist yet" in err
     assert not (tmp_path / "o2").exists()
 
 
@@ -405,31 +353,11 @@ def test_bag_holds_the_path_in_effect_after_the_sender_left(ros_env, nodes, tmp_
     bad = _script("send_path.sh", "0,0,-5", "0,0,-5", env=ros_env)   # refused by the sender
     assert bad.returncode == 2 and "repeats the previous waypoint" in bad.stderr
     deadline = time.monotonic() + 30
-    while run_scenario._recorded_counts(bag) is None or \
-            not run_scenario._recorded_counts(bag).get("/usm/path_active"):
+    while recorded_counts(bag) is None or \
+            not recorded_counts(bag).get("/usm/path_active"):
         assert time.monotonic() < deadline, "the recorder recorded no /usm/path_active"
         time.sleep(0.2)
     assert nodes.stop(rec) == 0
     active = [m for m in read_bag(bag, {"/usm/path_active"})]
     assert len(active) == 1 and len(active[0].msg.poses) == 2
     assert read_run(bag).waypoints.tolist() == [[0, 0, -5], [10, 0, -5]]
-
-
-def test_path_following_among_obstacles_adds_the_filter():
-    """A path-following scenario with obstacles runs the CA planner as the guidance's
-    filter; the guidance's commands are remapped by node-scoped rules; without obstacles,
-    and in collision avoidance, the graph is the mode's own."""
-    from usm_msgs_py import contract
-    from usm_sim.scenarios import open_scenario
-    survey = run_scenario.graph_of(open_scenario("survey_with_obstacle"))
-    assert survey.controllers == run_scenario.FILTERED_PATH_FOLLOWING
-    assert survey.ros_args("wlos_guidance") == [
-        "-r", f"wlos_guidance:{contract.CMD_VEL}:={contract.NOMINAL_CMD_VEL}",
-        "-r", f"wlos_guidance:{contract.JOINT_CMD}:={contract.NOMINAL_JOINT_CMD}"]
-    assert survey.ros_args("ca_planner") == []
-    assert contract.NOMINAL_JOINT_CMD in survey.published_by("configuration_controller")
-    for name, mode in (("straight_line", "path_following"), ("cluttered", "collision_avoidance")):
-        graph = run_scenario.graph_of(open_scenario(name))
-        assert graph.controllers == run_scenario.CONTROLLERS[mode] and graph.remaps == {}
-    params = run_scenario.node_parameters(open_scenario("survey_with_obstacle"), {}, ["ca_planner"])
-    assert params["ca_planner"] == {"follow_guidance": True}

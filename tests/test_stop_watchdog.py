@@ -55,6 +55,7 @@ def _watchdogs_of(pid: int) -> list[str]:
     return found
 
 
+@pytest.mark.integration
 def test_watchdog_runs_beside_its_process():
     script = "import time; from usm_msgs_py.stop_watchdog import arm_stop_watchdog; " \
              "arm_stop_watchdog(0.5, 'probe'); print('up', flush=True); time.sleep(30)"
@@ -71,6 +72,7 @@ def test_watchdog_runs_beside_its_process():
     assert _watchdogs_of(proc.pid) == []     # even a SIGKILLed process takes its watchdog along
 
 
+@pytest.mark.integration
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_stuck_computation_stops_within_bound(sig):
     script = textwrap.dedent(f"""
@@ -86,6 +88,7 @@ def test_stuck_computation_stops_within_bound(sig):
     assert elapsed < STOP_BOUND
 
 
+@pytest.mark.integration
 def test_a_process_that_stops_in_time_is_left_alone():
     script = textwrap.dedent("""
         import time
@@ -133,6 +136,7 @@ def test_node_with_a_stuck_callback_stops_within_bound(ros_env):
     assert elapsed < STOP_BOUND
 
 
+@pytest.mark.integration
 def test_analysis_cli_stuck_in_c_stops_within_bound(tmp_path):
     bag = tmp_path / "bag"
     bag.mkdir()
@@ -149,6 +153,7 @@ def test_analysis_cli_stuck_in_c_stops_within_bound(tmp_path):
     assert elapsed < STOP_BOUND
 
 
+@pytest.mark.integration
 def test_disarmed_watchdog_lets_a_slow_clean_up_finish():
     script = textwrap.dedent("""
         import signal, time

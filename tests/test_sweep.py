@@ -12,7 +12,7 @@ import pytest
 import yaml
 
 from conftest import REPO
-from usm_bringup.run_scenario import RunError
+from usm_bringup.errors import RunError
 from usm_bringup.sweep import grid_runs, parse_grid, split_values
 from usm_bringup.sweep_plots import pareto_front
 from usm_sim.scenarios import scenarios_dir

@@ -116,8 +116,8 @@ class SimClient:
     def spin_until(self, done: Callable[[], bool], timeout: float, proc=None) -> None:
         deadline = time.monotonic() + timeout
         while not done():
-            if proc is not None and proc.poll() is not None:
-                pytest.fail(f"usm_sim exited with {proc.returncode}")
+            if proc is not None and proc.proc.poll() is not None:
+                pytest.fail(f"usm_sim exited with {proc.proc.returncode}")
             if time.monotonic() > deadline:
                 pytest.fail(f"timed out after {timeout} s (last odometry stamp "
                             f"{self.last_stamp / NS:.2f} s)")
@@ -198,8 +198,8 @@ def test_current_carries_idle_robot(nodes, client_factory, tmp_path):
     proc = start_sim(nodes, write_scenario(tmp_path, current=[0.0, 0.2, 0.0]),
                      expected_commands=[c.THRUST_CMD], duration=15.0, viewer=True)
     client.spin_until(lambda: client.last_stamp >= 15 * NS, 60.0, proc)
-    proc.terminate()                                       # SIGTERM: clean exit
-    assert proc.wait(15.0) == 0
+    proc.proc.terminate()                                       # SIGTERM: clean exit
+    assert proc.proc.wait(15.0) == 0
     assert "no DISPLAY" in (tmp_path / "usm_sim.log").read_text()   # viewer skipped
     position, _, twist = client.odom[15 * NS]
     print(f"after 15 s in a 0.2 m/s current: y = {position[1]:.2f} m, sway {twist[1]:.3f} m/s")
@@ -305,7 +305,7 @@ def test_nan_and_malformed_commands_rejected_node_keeps_running(nodes, client_fa
     client.spin_until(lambda: client.last_stamp >= 1 * NS, 60.0, proc)
     client.spin_until(lambda: client.status and int(client.status[-1]["rejected_commands"]) >= 4,
                       10.0, proc)
-    assert proc.poll() is None
+    assert proc.proc.poll() is None
     for t, applied in client.thrust.items():
         assert np.all(np.isfinite(applied))
         if t > int(0.05 * NS):
@@ -357,7 +357,7 @@ def test_duration_set_while_running_freezes_the_simulation(nodes, client_factory
     t_end = time.monotonic() + 1.0
     while time.monotonic() < t_end:
         client.executor.spin_once(timeout_sec=0.05)
-    assert client.last_stamp == frozen and proc.poll() is None
+    assert client.last_stamp == frozen and proc.proc.poll() is None
     reason = set_remote_parameter(client.node, "usm_sim", "control_period", 0.1, 10.0,
                                   client.executor)
     assert reason is not None and "start-up" in reason
@@ -384,4 +384,4 @@ def test_paused_holds_the_tick_and_republishes_it_until_released(nodes, client_f
                       proc)
     held = {s["sim_time"] for s in client.status if s.get("paused") == "true"}
     assert len(held) == 1
-    assert client.last_stamp == round(float(held.pop()) * NS) and proc.poll() is None
+    assert client.last_stamp == round(float(held.pop()) * NS) and proc.proc.poll() is None

@@ -6,16 +6,24 @@
   <description>Brings the USM node graph up: the graph as data, the lockstep scenario runner, the composed container, the live graph, parameter sweeps, launch files and params files.</description>
   <maintainer email="usm-nav@example.org">USM navigation developers</maintainer>
   <license>Apache-2.0</license>
-  <exec_depend>rclpy</exec_depend>
-  <exec_depend>usm_msgs_py</exec_depend>
-  <exec_depend>usm_sim</exec_depend>
-  <exec_depend>usm_motion_control</exec_depend>
-  <exec_depend>usm_guidance</exec_depend>
-  <exec_depend>python3-numpy</exec_depend>
-  <exec_depend>python3-yaml</exec_depend>
-  <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>
+  <exec_depend>nav_msgs</exec_depend>
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>usm_guidance</exec_depend>
+  <exec_depend>usm_motion_control</exec_depend>
+  <exec_depend>usm_msgs_py</exec_depend>
+  <exec_depend>usm_sim</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-ray-pip</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
   <test_depend>python3-pytest</test_depend>
   <export>
     <build_type>ament_python</build_type>

@@ -39,9 +39,11 @@ from usm_msgs_py.ros_domain import isolated_environment
 from usm_msgs_py.scenario import ScenarioError
 from usm_msgs_py.stop_watchdog import arm_stop_watchdog, disarm_stop_watchdog
 
-from .run_scenario import (CONTROLLERS, FOXGLOVE, NODES, RECORDER, RUNNER_STOP_GRACE, SIM,
-                           NodeSpec, Processes, RunError, node_parameters, parse_overrides,
-                           write_params_file)
+from .errors import RunError
+from .graph import CONTROLLERS, FOXGLOVE, NODES, RECORDER, SIM, NodeSpec
+from .params import node_parameters, parse_overrides, write_params_file
+from .processes import Processes
+from .run_scenario import RUNNER_STOP_GRACE
 from .scenario_checks import check_geometry
 
 DEFAULT_SCENARIO = "open_water"
@@ -85,14 +87,15 @@ def graph_parameters(args: argparse.Namespace) -> tuple[list[str], dict[str, dic
     except ScenarioError as exc:
         raise RunError(f"invalid scenario: {exc}", 2) from None
     nodes = ([RECORDER] if args.record else []) + [SIM, *reversed(CONTROLLERS[args.mode])]
-    params = node_parameters(scenario, parse_overrides(args.set), nodes)
+    # the simulator fails safe quickly, unless the scenario or --set say otherwise
+    params = node_parameters(scenario, parse_overrides(args.set), nodes,
+                             extra={SIM: {"watchdog_timeout": LIVE_WATCHDOG_TIMEOUT}})
     # Live: nothing waits for a path or goal before answering the state; the simulator
-    # runs on the wall clock without end, and fails safe quickly.
+    # runs on the wall clock without end.
     params.get("wlos_guidance", {})["wait_for_path"] = False
     params.get("ca_planner", {})["wait_for_goal"] = False
     params[SIM].update(scenario=str(Path(scenario.source).resolve()), mode="realtime",
                        duration=0.0)
-    params[SIM].setdefault("watchdog_timeout", LIVE_WATCHDOG_TIMEOUT)
     if args.record:
         bag = Path(args.record).resolve()
         if bag.exists():
@@ -122,7 +125,7 @@ def run(args: argparse.Namespace) -> int:
     procs = Processes(env, logs)
     try:
         for name, (spec, params_files) in launched.items():
-            child = procs.start(spec, params_files)
+            child = procs.start_node(spec, params_files)
             print(f"graph: started {name} (pid {child.proc.pid})", flush=True)
         if args.foxglove:
             print("graph: in Foxglove: Open connection, Foxglove WebSocket, ws://127.0.0.1:8765",
@@ -141,7 +144,7 @@ def run(args: argparse.Namespace) -> int:
     finally:
         for sig in previous:
             signal.signal(sig, lambda *_: print("graph: still stopping the nodes", flush=True))
-        procs.stop_all()
+        procs.stop_all(last=(RECORDER,))
         for sig, handler in previous.items():
             signal.signal(sig, handler)
 
@@ -169,7 +172,7 @@ def _supervise(procs: Processes, launched: dict[str, tuple[NodeSpec, list[Path]]
         for name, when in list(restart_at.items()):
             if time.monotonic() >= when:
                 del restart_at[name]
-                child = procs.start(*launched[name])
+                child = procs.start_node(*launched[name])
                 print(f"graph: restarted {name} (pid {child.proc.pid})", flush=True)
 
 

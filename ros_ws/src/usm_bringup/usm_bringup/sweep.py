@@ -46,7 +46,8 @@ from usm_msgs_py.cli_types import count
 from usm_msgs_py.scenario import ScenarioError, parse_yaml
 from usm_msgs_py.stop_watchdog import arm_stop_watchdog, disarm_stop_watchdog
 
-from .run_scenario import RunError, parse_override
+from .errors import RunError
+from .params import parse_override
 
 RUN_TIMEOUT = 3600.0          # s wall for one run before it is counted as failed
 WALL_CLOCK_METRICS = ("wall_time", "real_time_factor")   # differ between identical runs

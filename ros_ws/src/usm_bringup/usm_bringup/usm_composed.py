@@ -24,7 +24,7 @@ from rclpy.node import Node
 
 from usm_msgs_py.node_tools import run_nodes
 
-from .run_scenario import NODES
+from .graph import NODES
 
 
 def node_factory(name: str) -> Callable[[], Node]:
