@@ -3,7 +3,7 @@
 # waiting for paths (scripts/send_path.sh) or goals (scripts/send_goal.sh):
 #   scripts/graph.sh path_following|collision_avoidance [--scenario S] [--record BAG_DIR]
 #                    [--set NODE.PARAM=VALUE ...] [--respawn]
-# Ctrl-C stops it. See usm_bringup/live_graph.py and the README, "Live graph".
+# Ctrl-C stops it. See usm_bringup/live_graph.py and docs/running.md, "The live graph".
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 "$root/scripts/setup.sh" >/dev/null

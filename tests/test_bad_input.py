@@ -4,8 +4,8 @@ Each case is tried against the real code that meets it (the scenario loader with
 the robot description, the runner's pre-start checks, the guidance's path and
 goal validators, the obstacle-marker reader, ``--set``, the analysis, the
 scripts) and must give its named refusal: the message names the field and, for
-a number, the bound. The README's table "Bad input" is generated from this file
-and checked against it; regenerate it with ``.venv/bin/python tests/test_bad_input.py``.
+a number, the bound. The table "Bad input" of ``docs/running.md`` is generated from
+this file and checked against it; regenerate it with ``.venv/bin/python tests/test_bad_input.py``.
 """
 from __future__ import annotations
 
@@ -490,7 +490,7 @@ def test_killed_recorder_bag_gives_partial_metrics(tmp_path):
     assert metrics["sim_time"] == pytest.approx(1.0)
 
 
-# -- the README table ---------------------------------------------------------------------
+# -- the docs table (docs/running.md, "Bad input") ---------------------------------------
 def catalogue() -> list[Case]:
     cases = [Case("scenario file", what, expected) for what, _, _, expected in SCENARIO_EDITS]
     cases += [Case("scenario file", what, expected) for what, _, expected in SCENARIO_FILES]
@@ -515,16 +515,19 @@ def readme_table() -> str:
 BEGIN, END = "<!-- bad-input-table:begin -->\n", "<!-- bad-input-table:end -->"
 
 
+DOC = REPO / "docs" / "running.md"
+
+
 def test_readme_table_is_this_catalogue():
-    readme = (REPO / "README.md").read_text()
-    assert BEGIN in readme and END in readme, "README lacks the bad-input table markers"
-    table = readme.split(BEGIN, 1)[1].split(END, 1)[0]
+    doc = DOC.read_text()
+    assert BEGIN in doc and END in doc, f"{DOC.name} lacks the bad-input table markers"
+    table = doc.split(BEGIN, 1)[1].split(END, 1)[0]
     assert table == readme_table(), "regenerate: .venv/bin/python tests/test_bad_input.py"
     assert len(catalogue()) >= 100
 
 
 if __name__ == "__main__":
-    path = REPO / "README.md"
+    path = DOC
     text = path.read_text()
     head, rest = text.split(BEGIN, 1)
     path.write_text(head + BEGIN + readme_table() + END + rest.split(END, 1)[1])

@@ -1,4 +1,4 @@
-"""usm_msgs_py.contract: the topic table is consistent, importable and matches the README."""
+"""usm_msgs_py.contract: the topic table is consistent, importable and matches docs/architecture.md."""
 from __future__ import annotations
 
 import importlib
@@ -9,7 +9,7 @@ from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
 
 from usm_msgs_py import contract
 
-README = Path(__file__).resolve().parents[1] / "README.md"
+DOC = Path(__file__).resolve().parents[1] / "docs" / "architecture.md"   # its "Topics" section
 
 
 def _message_class(type_name: str):
@@ -39,7 +39,7 @@ def test_topic_constants_are_all_in_the_table():
 
 
 def test_readme_topic_table_matches_contract():
-    text = README.read_text()
+    text = DOC.read_text()
     section = text[text.index("<!-- section: topics -->"):text.index("<!-- end section: topics -->")]
     rows = {m.group(1): m.group(2) for m in re.finditer(r"^\| `(/[^`]+)` \| ([^|]+)\|", section, re.M)}
     assert set(rows) == set(contract.TOPICS)

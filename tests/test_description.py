@@ -207,6 +207,7 @@ def test_unreadable_robot_files(tmp_path):
 
 
 # -- describe.sh ----------------------------------------------------------------------------
+@pytest.mark.integration
 def test_describe_sh_writes_both_models(tmp_path, desc):
     mjcf, urdf = tmp_path / "usm.xml", tmp_path / "usm.urdf"
     result = subprocess.run([str(REPO / "scripts" / "describe.sh"), "--mjcf", str(mjcf), "--urdf", str(urdf)],
@@ -217,6 +218,7 @@ def test_describe_sh_writes_both_models(tmp_path, desc):
     pin.buildModelFromUrdf(str(urdf), pin.JointModelFreeFlyer())
 
 
+@pytest.mark.integration
 def test_describe_sh_custom_robot_and_table(tmp_path):
     data = raw_default()
     data["radius"] = 0.1
@@ -230,6 +232,7 @@ def test_describe_sh_custom_robot_and_table(tmp_path):
     assert "| body radius | 0.100 m |" in result.stdout
 
 
+@pytest.mark.integration
 def test_describe_sh_reports_a_bad_robot(tmp_path):
     robot = tmp_path / "bad.yaml"
     robot.write_text(yaml.safe_dump(_edit(["joints", 3, "axis"], "x")))
@@ -243,7 +246,7 @@ def test_describe_sh_reports_a_bad_robot(tmp_path):
 
 
 def test_readme_tables_are_the_generated_ones(desc):
-    """The README's robot section is pasted from ``describe.sh --table``; keep it in sync."""
-    readme = (REPO / "README.md").read_text()
-    section = readme[readme.index("<!-- section: robot -->"):readme.index("<!-- end section: robot -->")]
+    """The robot section of docs/simulator.md is pasted from ``describe.sh --table``; keep it in sync."""
+    doc = (REPO / "docs" / "simulator.md").read_text()
+    section = doc[doc.index("<!-- section: robot -->"):doc.index("<!-- end section: robot -->")]
     assert markdown_tables(desc).strip() in section

@@ -23,9 +23,11 @@ setup(
     entry_points={
         "console_scripts": [
             "usm_run_scenario = usm_bringup.run_scenario:main",
-            "usm_composed = usm_bringup.composed:main",
+            "usm_composed = usm_bringup.usm_composed:main",
             "usm_graph = usm_bringup.live_graph:main",
             "usm_sweep = usm_bringup.sweep:main",
+            "usm_node_defaults = usm_bringup.node_defaults:main",
+            "usm_reproduce = usm_bringup.reproduce:main",
         ],
     },
 )

@@ -1,85 +1,26 @@
 """The inverse-kinematics collision-avoidance planner of section 4.2.1 (eqs. 4.16-4.20).
 
-Tasks (Fig. 4.10).  Collision avoidance points (CAPs, default ``cap_head``,
-``cap_base``, ``cap_tail``: end-effector, centre-link COM, tail tip; Fig. 5.9)
-each carry a CA task tau_CA,i: the position-norm task (eqs. 4.16-4.18) between
-the CAP and the closest obstacle surface point p_o, with desired norm R_o,i and
-gain K_CA,i.  One directional task tau_D drives the end-effector to the goal:
-a position-norm task to the goal with desired norm 0 and gain K_dir.
-
-Active set (eqs. 4.19-4.20, :mod:`usm_guidance.ca_activation`).  The
-directional task is always active; CA tasks are switched on and off per CAP.
-SRMTP (eq. 3.5) solves the active CA tasks, in the order of the CAP list,
-above the directional task.
-
-Front/rear split (section 4.2.1, :func:`usm_motion_control.chains.solve_split`
-with ``with_base=True``).  CA tasks of CAPs on the base link or ahead of it,
-and the directional task, form the front problem over [base twist, front
-joints]; CA tasks of CAPs behind the base form the rear problem over the rear
-joints only, given the base twist of the front solution.
-
-CA task details.  p_o is recomputed every tick in closed form
-(:mod:`usm_guidance.obstacle_distance`) and held fixed within the tick, so
-the task Jacobian is J_n = n^T J_pos with n = (p_CAP - p_o)/||p_CAP - p_o||
-(eq. 4.18 with the chain rule's sign; see
-:class:`usm_motion_control.tasks.PositionNormTask`).  For a convex part this
-n is the gradient of the distance to the obstacle, so J_n zeta is the true
-rate of the CAP's clearance (tests/test_collision_avoidance.py checks it against
-finite differences).  A CAP inside an obstacle (signed distance <= 0) uses
-the outward normal and the signed distance, so its task still pushes it out.
-
-One CA task per part (``ca_per_part``, an extension; off by default).  The
-thesis gives each CAP one CA task, to the closest point of all obstacles.  In
-a concave corner (two parts of a compound, or two obstacles of a narrow gap)
-the closest point then jumps from one part to the other, and pushing away
-from one pushes towards the other: the CAP chatters and creeps (measured in
-arbitrary_obstacle, README).  With ``ca_per_part`` each CAP has one CA task
-per primitive, each switched by eqs. 4.19-4.20 on its own; the active ones
-of a CAP are stacked in order of distance, so a CAP in a corner is pushed
-out of both faces at once.
-
-Speeds (sent to the dynamic controller, which must be able to track them):
-
-* the directional task's rate K_dir * ||p_e - p_goal|| is capped at
-  ``max_linear_speed`` (the effective gain is min(K_dir, v_max / distance)):
-  far from the goal the end-effector approaches at constant speed, the same
-  for every K_CA (as in Fig. 5.11), and converges exponentially near it;
-* the whole solution zeta is then scaled by one factor s in (0, 1] so that
-  ||v_b|| <= max_linear_speed, ||w_b|| <= max_angular_speed and every
-  |qdot_k| <= the joint's velocity limit.  A common factor keeps the
-  direction of zeta, hence every task's rate keeps its ratio to the others:
-  the CA tasks stay exactly satisfied in direction, only slower.
-
-  The default 0.4 m/s is measured, not guessed: a CA task switches on with the
-  robot at full approach speed, and the thrust-limited base (2 x 40 N in
-  surge) overshoots R_o while it brakes.  In single_obstacle_all_caps
-  (R_o = 1 m) the end-effector's closest distance is 0.83 m at 0.5 m/s,
-  0.87 m at 0.4 m/s and 0.92 m at 0.3 m/s (README, collision_avoidance).
-
-Joints.  The joint rates are integrated into position references,
-q_ref <- clip(q_ref + qdot dt, lower, upper), and the published rate is the
-one the clamped integration realises.  The kinematics are evaluated at the
-measured base pose and at q_ref (the commanded configuration, which the
-servos track closely), so the IK loop is closed on the integrated reference
-and cannot wind up against a lagging servo; the measured joints initialise
-q_ref on the first tick.
-
-Goal.  No goal: zero base twist, joints held.  Within ``goal_tolerance`` of
-the goal: the same (goal reached).  A goal that is not finite, inside an
-obstacle or closer than ``goal_clearance`` (R_o of the end-effector CAP) to
-one is rejected (:class:`GoalRejected`), and the previous goal is kept.
-
-Whole body (``method="whole_body"``, beyond the thesis, section 6.2).  Instead
-of the CAP tasks: set-based clearance tasks of every link capsule and the
-joint limits (:mod:`usm_guidance.whole_body`, solved by
-:mod:`usm_motion_control.set_based`) above the directional task and a posture
-task, over the whole zeta; a deadlock is detected and left by a detour
-(:mod:`usm_guidance.deadlock`).  :meth:`CaPlanner.follow` is the same set
-tasks above the path-following guidance's commands (path following among
-obstacles).
+One CA task per collision avoidance point (CAP; Fig. 5.9): the position-norm task
+of eqs. 4.16-4.18, with the sign of eq. 4.17 derived, not printed
+(:class:`usm_motion_control.tasks.PositionNormTask`), to the closest obstacle
+surface point (:mod:`usm_guidance.obstacle_distance`); the active ones, switched by
+eqs. 4.19-4.20 (:mod:`usm_guidance.ca_activation`), stacked by SRMTP (eq. 3.5)
+above a directional task that drives the end-effector to the goal, and split at
+the base (section 4.2.1, :func:`usm_motion_control.chains.solve_split` with
+``with_base=True``). ``ca_per_part`` (an extension) gives each CAP one task per
+obstacle part. ``method="whole_body"`` (beyond the thesis, section 6.2): set-based
+clearance tasks of every link capsule and the joint limits
+(:mod:`usm_guidance.whole_body`, :mod:`usm_motion_control.set_based`) and a
+deadlock escape (:mod:`usm_guidance.deadlock`); :meth:`CaPlanner.follow` puts the
+same set tasks above the path-following guidance's commands.
 
 Frames: positions in ``world``; the base twist is body-fixed (``base_link``,
-eq. 2.4).  Pure: no rclpy.
+eq. 2.4). Pure: no rclpy.
+
+The algorithm, where it departs from the printed equations, and its measured
+defaults (the 0.4 m/s approach speed, the chatter that ``ca_per_part`` removes):
+docs/collision_avoidance.md, "The algorithm, and where it departs from the
+printed equations".
 """
 from __future__ import annotations
 

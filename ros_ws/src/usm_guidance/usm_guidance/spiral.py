@@ -118,7 +118,7 @@ def waypoints_3d(xy: np.ndarray, z_start: float, z_end: float) -> np.ndarray:
 WAYPOINT_COUNT = 30
 BETA_MAX = np.pi / 4         # both thesis starts have the body at 45 deg to the station bearing
 PATH_SPEED = 0.5             # m/s
-# Table 5.1 for the guidance; the dynamic controller's gains retuned (README, path following)
+# Table 5.1 for the guidance; the dynamic controller's gains retuned (docs/path_following.md)
 PATH_PARAMS = {"wlos_guidance": {"look_ahead": 3.0, "wait_for_path": True},
                "configuration_controller": {"curve_factor": 0.3, "k_ik": 0.5},
                "dynamic_controller": {"kp": [2.0, 2.0, 2.0, 1.0, 1.0, 1.0],

@@ -1,5 +1,8 @@
 """3D waypoint line-of-sight (WLOS) guidance, thesis section 4.1.1 (eqs. 4.1-4.6).
 
+The derivations below are the reference; docs/path_following.md summarises them
+and describes the node ``wlos_guidance``, its parameters and the results.
+
 Frames: waypoints and the base position are in ``world`` (z up); the base
 attitude ``R_b`` maps ``base_link`` (FLU) vectors to ``world``. Rates and
 velocities returned here are body-fixed, in ``base_link`` axes (eq. 2.4).

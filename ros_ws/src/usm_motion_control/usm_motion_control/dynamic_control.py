@@ -23,7 +23,7 @@ gain" K_D = diag(0, 0, 0, 0.13, 0.13, 0.13) for a controller whose eq. 3.7 has
 K_P and K_I. On a velocity loop the integral of the velocity error is the
 position error, so Table 5.1's K_D is the K_I of eq. 3.7 (proportional on
 velocity = derivative on position, integral on velocity = proportional on
-position). See the README (section motion_control) for the retuned defaults.
+position). See docs/motion_control.md, "Dynamic controller", for the retuned defaults.
 
 Anti-windup: the integral state (units m and rad: the integral of a velocity
 error is a displacement) is clamped per axis to +-integral_limit, and it is

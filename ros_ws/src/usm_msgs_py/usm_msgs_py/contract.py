@@ -1,7 +1,7 @@
 """Topic names, frame names and QoS profiles of the USM node graph.
 
 This module is the only place where these strings live; nodes, scripts and
-tests import them from here. The README's topic table mirrors it.
+tests import them from here. The topic table of docs/architecture.md mirrors it.
 
 Frames (see also :mod:`usm_msgs_py.frames`):
 

@@ -1,9 +1,10 @@
 """Matching inputs by time stamp, for nodes in the simulator's lockstep.
 
-In lockstep (ARCHITECTURE.md, "Time") the simulator publishes the state
-stamped t_k and waits for commands stamped t_k. A node with several inputs
-(e.g. the dynamic controller: ``cmd_vel`` and ``odom``) must compute from
-inputs that carry the same stamp, and must stamp its output with it.
+In lockstep (docs/architecture.md, "One lockstep tick") the simulator
+publishes the state stamped t_k and waits for commands stamped t_k. A node
+with several inputs (e.g. the dynamic controller: ``cmd_vel`` and ``odom``)
+must compute from inputs that carry the same stamp, and must stamp its output
+with it.
 
 :class:`StampMatcher` keeps the last few messages of each input by stamp and
 returns a complete set as soon as one exists for a stamp newer than the last

@@ -11,9 +11,9 @@ node until SIGINT or SIGTERM, then destroys it and shuts rclpy down cleanly
 Executor: rclpy's ``EventsExecutor`` (``rclpy.experimental``, implemented in
 C++): a callback costs a fraction of what the Python ``SingleThreadedExecutor``
 spends rebuilding its wait set every time, which was half of every node's CPU
-time in the lockstep graph (README, "Speed"). Its ``spin()`` does not return
-when a signal shuts the context down, so the nodes spin it one event at a time
-and re-check the context.
+time in the lockstep graph (docs/benchmarks.md, "Speed of the lockstep graph").
+Its ``spin()`` does not return when a signal shuts the context down, so the
+nodes spin it one event at a time and re-check the context.
 """
 from __future__ import annotations
 
@@ -74,7 +74,7 @@ _SPIN_CHECK_PERIOD = 0.25
 _STOP_SIGNALS = {signal.SIGINT, signal.SIGTERM}
 # s from a stop signal to SIGKILL when a node does not stop (a callback stuck in C
 # code): well above a normal stop (< 0.5 s with the bag closed), within the 2 s a
-# user waits for Ctrl-C (README, "Stopping").
+# user waits for Ctrl-C (docs/running.md, "Stopping").
 NODE_STOP_GRACE = 1.5
 
 

@@ -5,7 +5,7 @@ them on the same domain would see each other's topics. :func:`claim_domain`
 takes the first free id of a range and holds it with an exclusive file lock
 (released when the returned handle is closed or the process dies), and
 :func:`isolated_environment` sets the discovery variables that keep traffic on
-localhost (ARCHITECTURE.md, "Testing notes").
+localhost (docs/architecture.md, "Isolation: ROS domains and discovery").
 """
 from __future__ import annotations
 

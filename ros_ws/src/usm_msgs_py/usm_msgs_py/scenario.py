@@ -1,6 +1,6 @@
 """The scenario file: schema as typed dataclasses, and a validating loader.
 
-A scenario is one YAML file (see the README for the full schema)::
+A scenario is one YAML file (docs/running.md, "Scenarios", has the full schema)::
 
     name: single_obstacle
     mode: path_following | collision_avoidance

@@ -1,8 +1,8 @@
 """How often a lockstep node publishes its ``/usm/status``.
 
-A status on every control tick was a third of the graph's messages (README,
-"Speed"), and nothing reads most of them. :class:`StatusRate` lets a status
-through when
+A status on every control tick was a third of the graph's messages
+(docs/benchmarks.md, "Speed of the lockstep graph"), and nothing reads most
+of them. :class:`StatusRate` lets a status through when
 
 * its stamp is the first one, or at least ``period_ns`` after the last one let
   through (the first answer at t_0 always carries a status: the runner's

@@ -4,7 +4,7 @@ Examples::
 
     scripts/describe.sh --mjcf /tmp/usm.xml --urdf /tmp/usm.urdf
     scripts/describe.sh --robot my_robot.yaml --urdf /tmp/usm.urdf
-    scripts/describe.sh --table          # markdown tables of the geometry (README "The robot")
+    scripts/describe.sh --table          # markdown tables of the geometry (docs/simulator.md)
 """
 from __future__ import annotations
 

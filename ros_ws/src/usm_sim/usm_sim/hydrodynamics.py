@@ -3,7 +3,7 @@
 The thesis simulates the robot in Vortex, whose hydrodynamics are nonlinear
 drag and added mass from the robot's geometry (section 5.1); the thesis has
 no analytical model of them ("no 3D analytical model available", section
-3.3). This is our stand-in, per link, with its numbers in the README.
+3.3). This is our stand-in, per link, with its numbers in docs/simulator.md.
 
 Every link i is a solid cylinder of radius r and length L_i, displacing
 V_i = pi r^2 L_i of water (density rho, that of the description). The forces

@@ -16,7 +16,7 @@ earlier than the newest one taken on its topic is dropped as late (counted
 in ``late_commands``): a duplicate answer to the re-published t_0 state must
 not overwrite the t_1 command.
 
-Time (ARCHITECTURE.md, "Time"):
+Time (docs/architecture.md, "Time: lockstep and real time"):
 
 * ``lockstep``: after publishing the state t_k the node waits until a command
   stamped t_k has arrived on every command topic that has at least one
