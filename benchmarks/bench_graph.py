@@ -12,8 +12,8 @@ and, for one process per node, each process's CPU time per control tick
 from __future__ import annotations
 
 import json
-import re
 import pathlib
+import re
 import subprocess
 import sys
 import tempfile

@@ -84,5 +84,6 @@ def measure() -> list[Figure]:
     rng = np.random.default_rng(1)
     figures = _timings(kin, rng) + _agreement(desc, kin, rng)
     kin.update(np.zeros(3), np.array([0.0, 0.0, 0.0, 1.0]), np.zeros(kin.n_joints))
-    figures.append(Figure("thruster_matrix_condition_straight", float(np.linalg.cond(kin.thruster_matrix())), ""))
+    condition = float(np.linalg.cond(kin.thruster_matrix()))
+    figures.append(Figure("thruster_matrix_condition_straight", condition, ""))
     return figures

@@ -33,8 +33,8 @@ from run import Figure  # noqa: E402
 
 from usm_motion_control import srmtp  # noqa: E402
 from usm_motion_control.allocation import box_allocation  # noqa: E402
-from usm_motion_control.set_based import SetTask, solve_set_based  # noqa: E402
 from usm_motion_control.kinematics import UsmKinematics  # noqa: E402
+from usm_motion_control.set_based import SetTask, solve_set_based  # noqa: E402
 from usm_motion_control.tasks import JointTask, PositionNormTask, PositionTask  # noqa: E402
 from usm_sim.description import default_description_path, load_description  # noqa: E402
 from usm_sim.urdf import to_urdf  # noqa: E402

@@ -28,8 +28,8 @@ import numpy as np
 sys.path.insert(0, str(pathlib.Path(__file__).parent))
 from run import Figure  # noqa: E402
 
-from usm_sim.scenarios import open_scenario  # noqa: E402
 from usm_sim.hydrodynamics import HydroParams  # noqa: E402
+from usm_sim.scenarios import open_scenario  # noqa: E402
 from usm_sim.simulation import SimConfig, Simulation  # noqa: E402
 
 

@@ -29,6 +29,14 @@ from usm_bringup.processes import Processes
 from usm_msgs_py.ros_domain import claim_domain, isolated_environment
 
 REPO = Path(__file__).resolve().parents[1]
+# scripts/test.sh --fast: the property tests run a fifth of their examples
+FAST_LANE = os.environ.get("USM_TEST_LANE") == "fast"
+
+
+def examples(n: int) -> int:
+    """Hypothesis examples of a property test: ``n``, a fifth of it in the fast lane."""
+    return max(20, n // 5) if FAST_LANE else n
+
 _DDS_FIXTURES = {"ros_env", "nodes"}
 
 
@@ -69,6 +77,27 @@ def ros_env(monkeypatch):
         yield dict(os.environ)
     finally:
         lock.close()
+
+
+@pytest.fixture(scope="session")
+def desc():
+    """The shipped robot description (usm_sim/robots/usm.yaml)."""
+    from usm_sim.description import load_description
+    return load_description()
+
+
+@pytest.fixture(scope="session")
+def urdf(desc) -> str:
+    """Its URDF, as the simulator publishes it on /robot_description."""
+    from usm_sim.urdf import to_urdf
+    return to_urdf(desc)
+
+
+@pytest.fixture
+def kin(urdf):
+    """A fresh UsmKinematics of the robot for each test (``update`` changes its state)."""
+    from usm_motion_control.kinematics import UsmKinematics
+    return UsmKinematics(urdf)
 
 
 @pytest.fixture

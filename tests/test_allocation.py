@@ -5,16 +5,10 @@ import numpy as np
 import pytest
 from scipy.optimize import lsq_linear
 
-from usm_motion_control.allocation import (ACHIEVABLE_TOL, box_allocation,
-                                           damped_pinv_allocation)
-from usm_motion_control.kinematics import UsmKinematics
+from conftest import InProcessProbe
+from usm_motion_control.allocation import ACHIEVABLE_TOL, box_allocation, damped_pinv_allocation
 from usm_sim.description import default_description_path, load_description
 from usm_sim.urdf import to_urdf
-
-
-@pytest.fixture(scope="module")
-def kin() -> UsmKinematics:
-    return UsmKinematics(to_urdf(load_description(default_description_path())))
 
 
 def thruster_matrix(kin, q):
@@ -93,25 +87,19 @@ def test_bad_allocation_input_is_rejected(kin):
 
 
 # -- the thrust_allocation node over DDS ----------------------------------------------------------
-class _Probe:
+class _Probe(InProcessProbe):
     """Publishes the allocation node's inputs, collects /usm/thrust_cmd and its status."""
 
     def __init__(self, urdf: str) -> None:
-        import rclpy
-        from rclpy.context import Context
-        from rclpy.executors import SingleThreadedExecutor
         from diagnostic_msgs.msg import DiagnosticArray
         from geometry_msgs.msg import WrenchStamped
         from sensor_msgs.msg import JointState
         from std_msgs.msg import String
+
         from usm_msgs_py import contract
         from usm_msgs_py.convert import time_from_msg
 
-        self.ctx = Context()
-        rclpy.init(context=self.ctx)
-        self.node = rclpy.create_node("allocation_probe", context=self.ctx)
-        self.executor = SingleThreadedExecutor(context=self.ctx)
-        self.executor.add_node(self.node)
+        super().__init__("allocation_probe")
         self.thrust: dict[int, tuple[list[str], np.ndarray]] = {}
         self.status: dict[int, dict[str, str]] = {}
         self.pub_description = self.node.create_publisher(String, contract.ROBOT_DESCRIPTION,
@@ -133,16 +121,6 @@ class _Probe:
                     self.status[time_from_msg(msg.header.stamp)] = {kv.key: kv.value for kv in st.values}
         self.node.create_subscription(DiagnosticArray, contract.STATUS, on_status, contract.STATUS_QOS)
 
-    def spin_until(self, condition, timeout: float = 20.0) -> bool:
-        import time
-        deadline = time.monotonic() + timeout
-        while not condition() and time.monotonic() < deadline:
-            self.executor.spin_once(timeout_sec=0.05)
-        return condition()
-
-    def close(self) -> None:
-        self.node.destroy_node()
-        self.ctx.try_shutdown()
 
 
 def test_thrust_allocation_node(nodes, kin):

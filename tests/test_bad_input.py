@@ -472,6 +472,7 @@ def test_killed_recorder_bag_gives_partial_metrics(tmp_path):
     """A recorder killed with SIGKILL leaves its bag valid up to the last flush
     (usm_msgs_py.bag): here a writer that flushes and is never closed."""
     from test_analysis import TS, _odom, _path
+
     from usm_guidance.analysis.cli import analyze
     from usm_msgs_py.bag import BagWriter
     types = {"/usm/path": "nav_msgs/msg/Path", "/usm/odom": "nav_msgs/msg/Odometry"}

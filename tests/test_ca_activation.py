@@ -4,8 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from usm_guidance.ca_activation import (CapObservation, next_active, obstacle_in_the_way,
-                                        update_active_set)
+from usm_guidance.ca_activation import CapObservation, next_active, obstacle_in_the_way, update_active_set
 
 R_O = 1.0
 CENTRE = np.array([0.0, 0.0, 0.0])     # upright cylinder of radius 1 seen from above (Fig. 4.12)

@@ -19,7 +19,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped, TwistStamped
 from nav_msgs.msg import Odometry
@@ -29,9 +28,16 @@ from visualization_msgs.msg import MarkerArray
 
 from conftest import VENV_BIN, InProcessProbe
 from usm_msgs_py import contract
-from usm_msgs_py.convert import (header, joint_state_ordered, joint_state_to_msg,
-                                 obstacles_to_markers, odometry_to_msg, point_to_msg,
-                                 time_from_msg, twist_from_msg)
+from usm_msgs_py.convert import (
+    header,
+    joint_state_ordered,
+    joint_state_to_msg,
+    obstacles_to_markers,
+    odometry_to_msg,
+    point_to_msg,
+    time_from_msg,
+    twist_from_msg,
+)
 from usm_msgs_py.scenario import Obstacle, Primitive
 from usm_sim.description import load_description
 from usm_sim.scenarios import scenarios_dir

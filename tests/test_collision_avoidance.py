@@ -12,27 +12,21 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from usm_guidance.collision_avoidance import (CaParams, CapParams, CaPlanner, GoalRejected,
-                                     ObstacleClearanceTask, WholeBodyParams, speed_scale)
+from usm_guidance.collision_avoidance import (
+    CaParams,
+    CaPlanner,
+    CapParams,
+    GoalRejected,
+    ObstacleClearanceTask,
+    WholeBodyParams,
+    speed_scale,
+)
 from usm_guidance.obstacle_distance import ObstacleSet
-from usm_motion_control.kinematics import UsmKinematics
 from usm_motion_control.srmtp import clik_rate
 from usm_msgs_py.scenario import Obstacle, Primitive
-from usm_sim.description import load_description
-from usm_sim.urdf import to_urdf
 
 CAPS = ("cap_head", "cap_base", "cap_tail")
 CYLINDER = Obstacle(parts=(Primitive("cylinder", (6.0, 0.3, 0.0), radius=0.5, length=6.0),))
-
-
-@pytest.fixture(scope="module")
-def urdf() -> str:
-    return to_urdf(load_description())
-
-
-@pytest.fixture
-def kin(urdf) -> UsmKinematics:
-    return UsmKinematics(urdf)
 
 
 def caps(r_o=1.0, k_ca=1.0, names=CAPS):

@@ -3,19 +3,18 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from usm_guidance.configuration import (FRONT_FRAME, REAR_FRAME, ConfigurationController,
-                                        ConfigurationParams, bending_rotation, reference_points,
-                                        straight_lengths)
+from usm_guidance.configuration import (
+    FRONT_FRAME,
+    REAR_FRAME,
+    ConfigurationController,
+    ConfigurationParams,
+    bending_rotation,
+    reference_points,
+    straight_lengths,
+)
 from usm_motion_control.kinematics import UsmKinematics
-from usm_sim.description import load_description
-from usm_sim.urdf import to_urdf
 
 UPRIGHT = np.array([0.0, 0.0, 0.0, 1.0])
-
-
-@pytest.fixture(scope="module")
-def urdf():
-    return to_urdf(load_description())
 
 
 def test_bending_rotation_angle_and_axis():

@@ -13,9 +13,14 @@ import pytest
 import yaml
 
 from usm_motion_control.kinematics import UsmKinematics
-from usm_sim.description import (DescriptionError, default_description_path,
-                                 description_from_dict, load_description, link_name)
 from usm_sim.describe_cli import markdown_tables
+from usm_sim.description import (
+    DescriptionError,
+    default_description_path,
+    description_from_dict,
+    link_name,
+    load_description,
+)
 from usm_sim.mjcf import to_mjcf
 from usm_sim.urdf import to_urdf
 

@@ -8,15 +8,9 @@ from usm_motion_control.added_mass import AddedMassModel
 from usm_motion_control.dynamic_control import BodyVelocityController, VelocityGains
 from usm_motion_control.kinematics import UsmKinematics
 from usm_sim.description import default_description_path, load_description
-from usm_sim.urdf import to_urdf
 
 DT_NS = 50_000_000          # 20 Hz control tick
 IDENTITY = np.array([0.0, 0.0, 0.0, 1.0])
-
-
-@pytest.fixture(scope="module")
-def urdf() -> str:
-    return to_urdf(load_description(default_description_path()))
 
 
 def test_signs_and_inertia_of_eq_3_6_3_7():
@@ -134,8 +128,13 @@ def test_dynamic_controller_node(nodes, urdf):
     from std_msgs.msg import String
 
     from usm_msgs_py import contract
-    from usm_msgs_py.convert import (joint_state_to_msg, odometry_to_msg, time_from_msg,
-                                     twist_stamped_to_msg, wrench_from_msg)
+    from usm_msgs_py.convert import (
+        joint_state_to_msg,
+        odometry_to_msg,
+        time_from_msg,
+        twist_stamped_to_msg,
+        wrench_from_msg,
+    )
 
     nodes.start("dynamic_controller", "--ros-args", "-p", "status_period:=0.0", "-p", "kp:=[1.0, 1.0, 1.0, 0.5, 0.5, 0.5]",
                 "-p", "ki:=[0.0, 0.0, 0.0, 0.0, 0.0, 0.0]")

@@ -6,9 +6,8 @@ from __future__ import annotations
 
 import pytest
 
-from usm_msgs_py import contract
-
 from conftest import InProcessProbe
+from usm_msgs_py import contract
 
 pytestmark = pytest.mark.integration
 

@@ -8,16 +8,9 @@ from scipy.spatial.transform import Rotation
 from usm_motion_control import chains, srmtp
 from usm_motion_control.kinematics import UsmKinematics
 from usm_motion_control.tasks import JointTask, PositionNormTask, PositionTask
-from usm_sim.description import default_description_path, load_description
-from usm_sim.urdf import to_urdf
 
 IDENTITY = np.array([0.0, 0.0, 0.0, 1.0])
 ALL = np.arange(14)
-
-
-@pytest.fixture(scope="module")
-def kin() -> UsmKinematics:
-    return UsmKinematics(to_urdf(load_description(default_description_path())))
 
 
 class State:

@@ -26,7 +26,6 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from usm_motion_control.kinematics import UsmKinematics
-from usm_sim.description import load_description
 from usm_sim.mjcf import to_mjcf
 from usm_sim.urdf import to_urdf
 
@@ -35,16 +34,6 @@ FD_TOL = 1e-6
 FORCE_TOL = 1e-9
 
 IDENTITY = np.array([0.0, 0.0, 0.0, 1.0])
-
-
-@pytest.fixture(scope="module")
-def desc():
-    return load_description()
-
-
-@pytest.fixture(scope="module")
-def kin(desc):
-    return UsmKinematics(to_urdf(desc))
 
 
 @pytest.fixture(scope="module")

@@ -15,8 +15,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from usm_motion_control.kinematics import UsmKinematics
-from usm_sim.description import (RobotDescription, description_from_dict,
-                                 load_description, link_name)
+from usm_sim.description import RobotDescription, description_from_dict, link_name, load_description
 from usm_sim.mjcf import to_mjcf
 from usm_sim.urdf import to_urdf
 

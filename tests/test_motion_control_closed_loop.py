@@ -16,20 +16,23 @@ import time
 from collections.abc import Callable
 
 import numpy as np
-import rclpy
 import yaml
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import TwistStamped, WrenchStamped
 from nav_msgs.msg import Odometry
-from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
 from scipy.spatial.transform import Rotation
 from sensor_msgs.msg import JointState
 
-from usm_msgs_py import contract
-from usm_msgs_py.convert import (joint_state_ordered, odometry_from_msg, time_from_msg,
-                                 twist_stamped_to_msg, wrench_from_msg)
+from conftest import InProcessProbe
 from usm_motion_control.kinematics import UsmKinematics
+from usm_msgs_py import contract
+from usm_msgs_py.convert import (
+    joint_state_ordered,
+    odometry_from_msg,
+    time_from_msg,
+    twist_stamped_to_msg,
+    wrench_from_msg,
+)
 from usm_sim.description import default_description_path, load_description
 from usm_sim.urdf import to_urdf
 
@@ -51,16 +54,12 @@ def scenario_file(tmp_path, current, duration: float) -> str:
     return str(path)
 
 
-class Guidance:
+class Guidance(InProcessProbe):
     """Answers each odometry stamp with a cmd_vel of the same stamp; records the run."""
 
     def __init__(self, reference: Callable[[float], np.ndarray]) -> None:
         self.reference = reference
-        self.ctx = Context()
-        rclpy.init(context=self.ctx)
-        self.node = rclpy.create_node("test_guidance", context=self.ctx)
-        self.executor = SingleThreadedExecutor(context=self.ctx)
-        self.executor.add_node(self.node)
+        super().__init__("test_guidance")
         self.t: list[float] = []
         self.position: list[np.ndarray] = []
         self.rpy: list[np.ndarray] = []
@@ -122,10 +121,6 @@ class Guidance:
     def arrays(self):
         return (np.array(self.t), np.array(self.position), np.array(self.rpy),
                 np.array(self.twist))
-
-    def close(self) -> None:
-        self.node.destroy_node()
-        self.ctx.try_shutdown()
 
 
 def run(nodes, tmp_path, reference, current, duration: float,

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from conftest import examples
 from usm_guidance.obstacle_distance import ObstacleSet
 from usm_msgs_py.scenario import Obstacle, Primitive
 
@@ -179,10 +180,10 @@ def test_no_obstacles():
 
 
 # -- property-based: every query shape against every obstacle shape (issue 16) --------------
-import faulthandler                                    # noqa: E402
+import faulthandler  # noqa: E402
 
-from hypothesis import HealthCheck, assume, given, settings    # noqa: E402
-from hypothesis import strategies as st                # noqa: E402
+from hypothesis import HealthCheck, assume, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
 
 QUERY_BOUND = 2.0     # s: a query that has not returned by then kills the test process
 
@@ -248,7 +249,7 @@ def _bounded(query):
         faulthandler.cancel_dump_traceback_later()
 
 
-PROPERTY = settings(max_examples=300, deadline=None, derandomize=True,
+PROPERTY = settings(max_examples=examples(300), deadline=None, derandomize=True,
                     suppress_health_check=[HealthCheck.filter_too_much, HealthCheck.too_slow])
 
 
@@ -292,7 +293,7 @@ def _fcl_object(part: Primitive):
     return fcl.CollisionObject(geometry, fcl.Transform(rotation, np.asarray(part.position, float)))
 
 
-@settings(max_examples=200, deadline=None, derandomize=True)
+@settings(max_examples=examples(200), deadline=None, derandomize=True)
 @given(primitives, st.tuples(*[st.floats(-6, 6)] * 3), st.tuples(*[st.floats(-6, 6)] * 3),
        st.floats(0.01, 0.3))
 def test_closed_forms_agree_with_fcl_where_the_shapes_are_apart(part, p, q, radius):

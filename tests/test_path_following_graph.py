@@ -18,9 +18,8 @@ import time
 
 import numpy as np
 import pytest
-import yaml
-
 import rclpy
+import yaml
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import TwistStamped, Vector3Stamped
 from nav_msgs.msg import Odometry, Path
@@ -30,8 +29,7 @@ from rclpy.executors import SingleThreadedExecutor
 from conftest import VENV_BIN, InProcessProbe
 from usm_guidance.analysis.reader import read_run
 from usm_msgs_py import contract
-from usm_msgs_py.convert import (odometry_to_msg, path_to_msg, time_from_msg, twist_from_msg,
-                                 vector3_from_msg)
+from usm_msgs_py.convert import odometry_to_msg, path_to_msg, time_from_msg, twist_from_msg, vector3_from_msg
 
 WAYPOINTS = np.array([[-3.0, 0.0, -5.0], [10.0, 0.0, -5.0], [35.0, 12.0, -9.0]])
 DURATION = 75.0            # s simulated (the turn is at about 20 s)

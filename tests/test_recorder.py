@@ -14,8 +14,8 @@ import pytest
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped, Vector3Stamped
-from nav_msgs.msg import Odometry
 from mcap.reader import make_reader
+from nav_msgs.msg import Odometry
 from rclpy.context import Context
 from rclpy.qos import QoSProfile
 from rclpy.serialization import deserialize_message, serialize_message
@@ -24,8 +24,8 @@ from std_msgs.msg import String
 
 from usm_msgs_py import contract, convert
 from usm_msgs_py.bag import read_bag
-from usm_msgs_py.usm_recorder import message_class
 from usm_msgs_py.scenario import Obstacle, Primitive
+from usm_msgs_py.usm_recorder import message_class
 
 pytestmark = pytest.mark.timeout(120)
 

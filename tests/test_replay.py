@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 import rclpy
 import rclpy.executors
-from nav_msgs.msg import Odometry, Path as PathMsg
+from nav_msgs.msg import Odometry
+from nav_msgs.msg import Path as PathMsg
 from rclpy.context import Context
 from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock

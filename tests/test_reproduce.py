@@ -13,9 +13,24 @@ import pytest
 from conftest import REPO
 from usm_bringup import reproduce
 from usm_bringup.reproduce import (
-    CA_SCENARIOS, CA_THESIS, ILOS_OVERRIDES, TABLE_5_1_GAINS, TABLE_5_2, THESIS_STEADY_STATE,
-    ca_row, ca_table, cc_table, currents_table, goal_stop, parse_args, percent, plan,
-    write_ca_table, write_cc_table, write_currents_table)
+    CA_SCENARIOS,
+    CA_THESIS,
+    ILOS_OVERRIDES,
+    TABLE_5_1_GAINS,
+    TABLE_5_2,
+    THESIS_STEADY_STATE,
+    ca_row,
+    ca_table,
+    cc_table,
+    currents_table,
+    goal_stop,
+    parse_args,
+    percent,
+    plan,
+    write_ca_table,
+    write_cc_table,
+    write_currents_table,
+)
 
 RUNNER = str(Path(sys.executable).parent / "usm_run_scenario")
 RENDER = str(Path(sys.executable).parent / "usm_render")

@@ -19,6 +19,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from conftest import examples
 from usm_motion_control.set_based import SetTask, solve_set_based
 from usm_motion_control.srmtp import solve
 from usm_motion_control.tasks import TaskTerms
@@ -152,7 +153,7 @@ def test_bad_input_is_named():
         solve_set_based([SetTask(np.ones(2), math.nan, lower=0.0)], GOAL, 2)
 
 
-@settings(max_examples=400, deadline=None, derandomize=True)
+@settings(max_examples=examples(400), deadline=None, derandomize=True)
 @given(seed=st.integers(0, 2**32 - 1), m=st.integers(1, 4), c=st.integers(3, 7))
 def test_random_problems_agree_with_brute_force(seed, m, c):
     rng = np.random.default_rng(seed)

@@ -3,8 +3,7 @@ import numpy as np
 import pytest
 import yaml
 
-from usm_guidance.spiral import (BETA_MAX, DockingSpiral, spiral_a, spiral_b, spiral_scenarios,
-                                 waypoints_3d)
+from usm_guidance.spiral import BETA_MAX, DockingSpiral, spiral_a, spiral_b, spiral_scenarios, waypoints_3d
 from usm_msgs_py.scenario import scenario_from_dict
 from usm_sim.scenarios import scenarios_dir
 

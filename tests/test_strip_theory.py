@@ -13,14 +13,12 @@ import mujoco
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
+from test_sim_core import SURGE, SWAY, scenario  # the straight robot at 5 m depth
 
 from usm_sim.description import DescriptionError, load_description
 from usm_sim.hydrodynamics import HydroParams, effective_masses
 from usm_sim.simulation import SimConfig, Simulation
-from usm_sim.strip_theory import (StripDrag, surge_coefficient, sway_coefficient,
-                                  yaw_damping_coefficient)
-
-from test_sim_core import SURGE, SWAY, scenario   # the straight robot at 5 m depth
+from usm_sim.strip_theory import StripDrag, surge_coefficient, sway_coefficient, yaw_damping_coefficient
 
 YAW = np.array([0.0, 0.0, -1.0, 0.0, 0.0, 1.0, 0.0])       # the sway tunnels against each other
 

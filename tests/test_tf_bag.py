@@ -9,8 +9,6 @@ from usm_motion_control.kinematics import UsmKinematics
 from usm_motion_control.tf_bag import THRUST_SCALE, TfDeriver
 from usm_msgs_py import contract
 from usm_msgs_py.bag import jazzy_typestore
-from usm_sim.description import load_description
-from usm_sim.urdf import to_urdf
 
 STORE = jazzy_typestore()
 T = STORE.types
@@ -44,11 +42,6 @@ def _joints(sec: int, names, position=(), effort=()):
     return T["sensor_msgs/msg/JointState"](header=_header(sec, ""), name=list(names),
                                            position=np.asarray(position, float),
                                            velocity=np.zeros(0), effort=np.asarray(effort, float))
-
-
-@pytest.fixture(scope="module")
-def urdf() -> str:
-    return to_urdf(load_description())
 
 
 def end_effector_from_tf(tf_msg) -> tuple[np.ndarray, np.ndarray]:

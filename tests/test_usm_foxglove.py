@@ -6,10 +6,10 @@ import time
 
 import numpy as np
 import pytest
+from test_live_graph import Graph
 from websockets.sync.client import connect
 
 from conftest import InProcessProbe
-from test_live_graph import Graph
 
 pytestmark = pytest.mark.integration
 

@@ -12,16 +12,14 @@ from collections.abc import Callable
 
 import numpy as np
 import pytest
-import rclpy
 import yaml
 from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Odometry
-from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from visualization_msgs.msg import MarkerArray
 
+from conftest import InProcessProbe
 from usm_msgs_py import contract as c
 from usm_msgs_py.convert import joint_state_to_msg, odometry_from_msg, time_from_msg
 from usm_msgs_py.usm_recorder import recording_qos
@@ -57,15 +55,11 @@ def start_sim(nodes, scenario: str, **params):
     return nodes.start("usm_sim", *args)
 
 
-class SimClient:
+class SimClient(InProcessProbe):
     """Subscribes to everything the simulator publishes; answers odometry with commands."""
 
     def __init__(self, thrust: bool = False, joints: bool = False) -> None:
-        self.context = Context()
-        rclpy.init(context=self.context)
-        self.node = rclpy.create_node("sim_test_client", context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
+        super().__init__("sim_test_client")
         self.odom: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
         self.joint_states: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         self.thrust: dict[int, np.ndarray] = {}
@@ -122,11 +116,6 @@ class SimClient:
                 pytest.fail(f"timed out after {timeout} s (last odometry stamp "
                             f"{self.last_stamp / NS:.2f} s)")
             self.executor.spin_once(timeout_sec=0.05)
-
-    def close(self) -> None:
-        self.executor.shutdown()
-        self.node.destroy_node()
-        rclpy.shutdown(context=self.context)
 
 
 @pytest.fixture
@@ -330,7 +319,7 @@ def test_lockstep_runs_are_deterministic(nodes, client_factory, tmp_path):
         client.policy = policy
         proc = start_sim(nodes, scenario, expected_commands=[c.THRUST_CMD, c.JOINT_CMD],
                          duration=3.0)
-        client.spin_until(lambda: client.last_stamp >= 3 * NS, 60.0, proc)
+        client.spin_until(lambda client=client: client.last_stamp >= 3 * NS, 60.0, proc)
         assert nodes.stop(proc) == 0                       # SIGINT: clean exit
         runs.append(np.array([np.concatenate(client.odom[t]) for t in sorted(client.odom)]))
     assert runs[0].shape == runs[1].shape == (61, 13)

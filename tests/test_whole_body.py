@@ -13,17 +13,14 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from usm_guidance.obstacle_distance import ObstacleSet
-from usm_guidance.whole_body import (body_segments, clearance_task, joint_limit_tasks,
-                                     link_clearances, min_body_distance)
-from usm_motion_control.kinematics import UsmKinematics
+from usm_guidance.whole_body import (
+    body_segments,
+    clearance_task,
+    joint_limit_tasks,
+    link_clearances,
+    min_body_distance,
+)
 from usm_msgs_py.scenario import Obstacle, Primitive
-from usm_sim.description import load_description
-from usm_sim.urdf import to_urdf
-
-
-@pytest.fixture(scope="module")
-def kin() -> UsmKinematics:
-    return UsmKinematics(to_urdf(load_description()))
 
 
 def _moved(position, rot, q, zeta, eps):

@@ -3,9 +3,17 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from usm_guidance.wlos import (
+    PathError,
+    WlosGuidance,
+    WlosParams,
+    attitude_error,
+    clean_waypoints,
+    desired_attitude,
+    los_vector,
+    rate_references,
+)
 from usm_msgs_py.frames import base_rotation_from_thesis
-from usm_guidance.wlos import (PathError, WlosGuidance, WlosParams, attitude_error,
-                               clean_waypoints, desired_attitude, los_vector, rate_references)
 
 UPRIGHT = Rotation.identity()
 

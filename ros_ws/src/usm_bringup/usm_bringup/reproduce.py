@@ -255,6 +255,7 @@ def plot_cc_comparison(folder: Path) -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     import numpy as np
+
     from usm_guidance.analysis.metrics import polyline_distance
     from usm_guidance.analysis.reader import read_run
 
@@ -291,6 +292,7 @@ def plot_ca_figures(run_folder: Path) -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     import numpy as np
+
     from usm_guidance.analysis.evaluate import evaluate
     from usm_guidance.analysis.plots import _draw_obstacles
     from usm_guidance.analysis.reader import read_run

@@ -66,8 +66,9 @@ import os
 import signal
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import yaml
 
@@ -179,7 +180,7 @@ def run(args: argparse.Namespace) -> int:
         for name in reversed(controllers):
             if not args.composed:
                 procs.start_node(NODES[name], [files[name]], graph.ros_args(name))
-            _wait_for(lambda: watcher.has_publisher(graph.ready_topic(name), name),
+            _wait_for(lambda name=name: watcher.has_publisher(graph.ready_topic(name), name),
                       watcher, procs, args.startup_timeout, f"{name} to come up")
         started = [RECORDER, SIM, *controllers]
 

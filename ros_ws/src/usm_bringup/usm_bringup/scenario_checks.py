@@ -6,9 +6,8 @@ contact solver). Distances are those of :class:`.obstacle_distance.ObstacleSet`.
 """
 from __future__ import annotations
 
-from usm_msgs_py.scenario import Scenario, ScenarioError
-
 from usm_guidance.obstacle_distance import ObstacleSet
+from usm_msgs_py.scenario import Scenario, ScenarioError
 
 
 def check_geometry(scenario: Scenario) -> None:

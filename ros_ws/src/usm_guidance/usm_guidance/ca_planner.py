@@ -63,13 +63,28 @@ from visualization_msgs.msg import MarkerArray
 from usm_motion_control.kinematics import UsmKinematics
 from usm_motion_control.lockstep_node import Input, LockstepNode
 from usm_msgs_py import contract
-from usm_msgs_py.convert import (finite, joint_state_ordered, joint_state_to_msg,
-                                 obstacles_from_markers, odometry_from_msg, point_stamped_to_msg,
-                                 twist_from_msg, twist_stamped_to_msg, vector3_from_msg)
+from usm_msgs_py.convert import (
+    finite,
+    joint_state_ordered,
+    joint_state_to_msg,
+    obstacles_from_markers,
+    odometry_from_msg,
+    point_stamped_to_msg,
+    twist_from_msg,
+    twist_stamped_to_msg,
+    vector3_from_msg,
+)
 from usm_msgs_py.node_tools import declare, run_node
 
-from .collision_avoidance import (DEFAULT_CAPS, CaCommand, CaParams, CapParams, CaPlanner,
-                         GoalRejected, WholeBodyParams)
+from .collision_avoidance import (
+    DEFAULT_CAPS,
+    CaCommand,
+    CaParams,
+    CaPlanner,
+    CapParams,
+    GoalRejected,
+    WholeBodyParams,
+)
 from .deadlock import DeadlockParams
 from .obstacle_distance import ObstacleSet
 

@@ -29,7 +29,6 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from usm_msgs_py.limits import MAX_COORDINATE
 
 from usm_motion_control.chains import chain_of_frame, solve_split
 from usm_motion_control.joint_integration import integrate_joint_reference
@@ -37,12 +36,12 @@ from usm_motion_control.kinematics import UsmKinematics
 from usm_motion_control.rate_limit import rate_limited
 from usm_motion_control.set_based import SetTask, solve_set_based
 from usm_motion_control.tasks import JointTask, PositionNormTask, TaskTerms
+from usm_msgs_py.limits import MAX_COORDINATE
 
 from .ca_activation import CapObservation, update_active_set
 from .deadlock import DeadlockParams, ProgressMonitor, plan_detour
 from .obstacle_distance import NO_OBSTACLE, ClosestPoint, ObstacleSet
-from .whole_body import (LinkClearance, body_distance, clearance_task, joint_limit_tasks,
-                         link_clearances)
+from .whole_body import LinkClearance, body_distance, clearance_task, joint_limit_tasks, link_clearances
 
 DIRECTIONAL_FRAME = "end_effector"
 DEFAULT_CAPS = ("cap_head", "cap_base", "cap_tail")

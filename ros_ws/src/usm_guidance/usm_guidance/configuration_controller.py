@@ -24,8 +24,13 @@ from sensor_msgs.msg import JointState
 from usm_motion_control.kinematics import UsmKinematics
 from usm_motion_control.lockstep_node import Input, LockstepNode
 from usm_msgs_py import contract
-from usm_msgs_py.convert import (finite, joint_state_from_msg, joint_state_to_msg,
-                                 odometry_from_msg, vector3_from_msg)
+from usm_msgs_py.convert import (
+    finite,
+    joint_state_from_msg,
+    joint_state_to_msg,
+    odometry_from_msg,
+    vector3_from_msg,
+)
 from usm_msgs_py.node_tools import declare, run_node
 
 from .configuration import ConfigurationController, ConfigurationParams

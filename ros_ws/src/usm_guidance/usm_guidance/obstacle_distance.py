@@ -49,8 +49,8 @@ the centre, the surface and deep inside of every shape (hypothesis).
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 from scipy.spatial.transform import Rotation

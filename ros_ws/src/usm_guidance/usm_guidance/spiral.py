@@ -55,7 +55,7 @@ class DockingSpiral:
 
     @classmethod
     def through(cls, start_xy, station_xy=(0.0, 0.0), axis_heading: float = 0.0,
-                beta_max: float = np.pi / 4, sense: int = 1, turns: int = 0) -> "DockingSpiral":
+                beta_max: float = np.pi / 4, sense: int = 1, turns: int = 0) -> DockingSpiral:
         """The spiral through ``start_xy`` with bearing bound ``beta_max`` and extra ``turns``."""
         if sense not in (1, -1):
             raise ValueError(f"sense must be +1 or -1, got {sense}")

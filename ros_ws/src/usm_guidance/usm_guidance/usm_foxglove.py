@@ -35,9 +35,15 @@ from visualization_msgs.msg import MarkerArray
 
 from usm_motion_control.tf_frames import TfFrames
 from usm_msgs_py import contract
-from usm_msgs_py.convert import (finite, joint_state_ordered, obstacles_from_markers,
-                                 odometry_from_msg, path_from_msg, time_from_msg,
-                                 vector3_from_msg)
+from usm_msgs_py.convert import (
+    finite,
+    joint_state_ordered,
+    obstacles_from_markers,
+    odometry_from_msg,
+    path_from_msg,
+    time_from_msg,
+    vector3_from_msg,
+)
 from usm_msgs_py.node_tools import declare, run_node
 
 from .foxglove_scene import RobotScene, obstacles_update, path_update

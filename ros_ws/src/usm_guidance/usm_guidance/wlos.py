@@ -84,9 +84,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.spatial.transform import Rotation
-from usm_msgs_py.limits import MAX_COORDINATE
 
 from usm_motion_control.rate_limit import rate_limited
+from usm_msgs_py.limits import MAX_COORDINATE
 
 MIN_SEGMENT = 1e-3      # m: a segment shorter than this is refused
 END_BEHAVIOURS = ("hold", "continue")
@@ -100,9 +100,9 @@ def clean_waypoints(waypoints: np.ndarray) -> np.ndarray:
     """Validate waypoints (N x 3, world) as a path; return them as a float array.
 
     Raises :class:`PathError` naming the reason: a wrong shape, non-finite
-    numbers, a coordinate beyond ``limits.MAX_COORDINATE``, a single waypoint, all waypoints equal, or a segment shorter than
-    ``MIN_SEGMENT`` (1 mm). An empty array is not a path either (the node
-    treats it as "stop here").
+    numbers, a coordinate beyond ``limits.MAX_COORDINATE``, a single waypoint, all
+    waypoints equal, or a segment shorter than ``MIN_SEGMENT`` (1 mm). An empty array
+    is not a path either (the node treats it as "stop here").
     """
     w = np.asarray(waypoints, dtype=float)
     if w.ndim != 2 or w.shape[1] != 3:

@@ -39,9 +39,17 @@ from rclpy.publisher import Publisher
 from scipy.spatial.transform import Rotation
 
 from usm_msgs_py import contract
-from usm_msgs_py.convert import (finite, header, odometry_from_msg, path_from_msg,
-                                 path_to_msg, status_array, time_from_msg, twist_stamped_to_msg,
-                                 vector3_to_msg)
+from usm_msgs_py.convert import (
+    finite,
+    header,
+    odometry_from_msg,
+    path_from_msg,
+    path_to_msg,
+    status_array,
+    time_from_msg,
+    twist_stamped_to_msg,
+    vector3_to_msg,
+)
 from usm_msgs_py.lockstep import AnswerCache
 from usm_msgs_py.node_tools import declare, run_node
 from usm_msgs_py.status_rate import StatusRate

@@ -22,8 +22,13 @@ from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState
 
 from usm_msgs_py import contract
-from usm_msgs_py.convert import (finite, joint_state_ordered, odometry_from_msg, twist_from_msg,
-                                 wrench_stamped_to_msg)
+from usm_msgs_py.convert import (
+    finite,
+    joint_state_ordered,
+    odometry_from_msg,
+    twist_from_msg,
+    wrench_stamped_to_msg,
+)
 from usm_msgs_py.limits import MAX_ANGULAR_RATE, MAX_SPEED
 from usm_msgs_py.node_tools import declare, run_node
 

@@ -67,7 +67,7 @@ def gain_matrix(gain: float | np.ndarray, m: int) -> np.ndarray:
     return g.copy()
 
 
-_Q_INDEX: "weakref.WeakKeyDictionary[UsmKinematics, np.ndarray]" = weakref.WeakKeyDictionary()
+_Q_INDEX: weakref.WeakKeyDictionary[UsmKinematics, np.ndarray] = weakref.WeakKeyDictionary()
 
 
 def joint_positions(kin: UsmKinematics) -> np.ndarray:

@@ -14,6 +14,7 @@ arrows. Messages are read and written as CDR with the rosbags type store
 from __future__ import annotations
 
 import numpy as np
+
 from usm_msgs_py import contract
 from usm_msgs_py.bag import jazzy_typestore
 

@@ -22,8 +22,7 @@ latched by the node that owns them (an empty path: stopped, holding). A
 recorder started after a sender left still records the path in effect, and
 the analysis reads the accepted one, never a rejected message.
 """
-from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile,
-                       ReliabilityPolicy)
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 # ROS node names (also the keys of a scenario's ``params:`` and of ``--set NODE.PARAM=V``)
 SIM_NODE = "usm_sim"

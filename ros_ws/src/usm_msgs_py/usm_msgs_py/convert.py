@@ -12,9 +12,19 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import (Point, PointStamped, Pose, PoseStamped, Quaternion,
-                               Twist, TwistStamped, Vector3, Vector3Stamped, Wrench,
-                               WrenchStamped)
+from geometry_msgs.msg import (
+    Point,
+    PointStamped,
+    Pose,
+    PoseStamped,
+    Quaternion,
+    Twist,
+    TwistStamped,
+    Vector3,
+    Vector3Stamped,
+    Wrench,
+    WrenchStamped,
+)
 from nav_msgs.msg import Odometry, Path
 from scipy.spatial.transform import Rotation
 from sensor_msgs.msg import JointState
@@ -248,7 +258,7 @@ def obstacles_from_markers(msg: MarkerArray) -> tuple[Obstacle, ...]:
             raise ValueError(f"marker {m.ns}/{m.id}: unsupported type {m.type}")
         groups.setdefault(m.ns, []).append(m)
     obstacles = []
-    for ns, markers in groups.items():
+    for markers in groups.values():
         parts = []
         for m in sorted(markers, key=lambda m: m.id):
             position, quat = pose_from_msg(m.pose)

@@ -36,8 +36,7 @@ from typing import Any
 import yaml
 
 from .contract import NODE_NAMES
-from .limits import (MAX_ANGLE, MAX_COORDINATE, MAX_DURATION, MAX_OBSTACLE_SIZE,
-                     MAX_SPEED, out_of_bound)
+from .limits import MAX_ANGLE, MAX_COORDINATE, MAX_DURATION, MAX_OBSTACLE_SIZE, MAX_SPEED, out_of_bound
 
 MODES = ("path_following", "collision_avoidance")
 PRIMITIVES = ("cylinder", "box", "sphere")

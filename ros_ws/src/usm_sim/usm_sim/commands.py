@@ -14,6 +14,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
+
 from usm_msgs_py.limits import MAX_ANGLE, MAX_ANGULAR_RATE, MAX_FORCE
 
 

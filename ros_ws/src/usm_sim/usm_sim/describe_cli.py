@@ -15,8 +15,16 @@ from pathlib import Path
 
 import numpy as np
 
-from .description import (BASE_FRAME, END_EFFECTOR_FRAME, REAR_FRAME, DescriptionError,
-                          RobotDescription, joint_name, link_name, load_description)
+from .description import (
+    BASE_FRAME,
+    END_EFFECTOR_FRAME,
+    REAR_FRAME,
+    DescriptionError,
+    RobotDescription,
+    joint_name,
+    link_name,
+    load_description,
+)
 from .mjcf import to_mjcf
 from .urdf import to_urdf
 

@@ -33,6 +33,7 @@ from typing import Any
 import numpy as np
 import yaml
 from scipy.spatial.transform import Rotation
+
 from usm_msgs_py.limits import MAX_ANGLE, out_of_bound
 from usm_msgs_py.scenario import Scenario, ScenarioError, parse_yaml
 

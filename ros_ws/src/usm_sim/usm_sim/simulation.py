@@ -43,8 +43,8 @@ from usm_msgs_py.scenario import Scenario
 
 from .description import RobotDescription, description_for_scenario
 from .hydrodynamics import HydroForces, HydroParams, drag_model
-from .strip_theory import StripDrag
 from .joint_reference import JointReference
+from .strip_theory import StripDrag
 from .world import World, build_world
 
 NS = 1_000_000_000

@@ -14,8 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .description import (END_EFFECTOR_FRAME, REAR_FRAME, RobotDescription,
-                          joint_name, link_name)
+from .description import END_EFFECTOR_FRAME, REAR_FRAME, RobotDescription, joint_name, link_name
 
 _AXES = {"y": np.array([0.0, 1.0, 0.0]), "z": np.array([0.0, 0.0, 1.0])}
 

@@ -30,7 +30,6 @@ from .tree import fixed_frames, tree_links
 from .xml_numbers import fmt
 
 
-
 def _link_with_inertia(robot: ET.Element, desc: RobotDescription, i: int) -> None:
     link = ET.SubElement(robot, "link", name=link_name(i))
     inertial = ET.SubElement(link, "inertial")

@@ -52,24 +52,30 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from nav_msgs.msg import Odometry
 from std_msgs.msg import String
 from visualization_msgs.msg import MarkerArray
 
 from usm_msgs_py import contract as c
-from usm_msgs_py.convert import (joint_state_to_msg, obstacles_to_markers, odometry_to_msg,
-                                 status_array, time_from_msg, time_to_msg)
+from usm_msgs_py.convert import (
+    joint_state_to_msg,
+    obstacles_to_markers,
+    odometry_to_msg,
+    status_array,
+    time_from_msg,
+    time_to_msg,
+)
 from usm_msgs_py.node_tools import declare, run_node
 
 from .commands import CommandError, CommandMerger
 from .hydrodynamics import HydroParams
 from .scenarios import open_scenario
-from .simulation import NS, Simulation, SimConfig
+from .simulation import NS, SimConfig, Simulation
 from .urdf import to_urdf
 
 COMMAND_TOPICS = (c.THRUST_CMD, c.JOINT_CMD)

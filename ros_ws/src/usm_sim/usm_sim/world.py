@@ -45,10 +45,11 @@ import numpy as np
 from usm_msgs_py.scenario import Obstacle, Primitive
 
 from .description import RobotDescription, link_name
-from .hydrodynamics import (FLUIDCOEF, GRAVITY, NO_FLUIDCOEF, HydroParams, LinkHydro,
-                            drag_model, link_hydro)
+from .hydrodynamics import FLUIDCOEF, GRAVITY, NO_FLUIDCOEF, HydroParams, LinkHydro, drag_model, link_hydro
 from .mjcf import robot_actuators, robot_worldbody
 from .xml_numbers import fmt, quat_wxyz
+
+DEFAULT_HYDRO = HydroParams()          # frozen: one shared default
 
 ROBOT_CONTYPE, ROBOT_CONAFFINITY = 1, 1
 OBSTACLE_CONTYPE, OBSTACLE_CONAFFINITY = 2, 1
@@ -120,7 +121,7 @@ def _lagged_thrusters(actuator: ET.Element, time_constant: float) -> None:
 
 def world_mjcf(desc: RobotDescription, obstacles: Sequence[Obstacle] = (),
                current: Sequence[float] = (0.0, 0.0, 0.0), timestep: float = 0.002,
-               hydro: HydroParams = HydroParams(), thruster_time_constant: float = 0.0) -> str:
+               hydro: HydroParams = DEFAULT_HYDRO, thruster_time_constant: float = 0.0) -> str:
     """The complete MJCF of the simulation (see the module docstring)."""
     links = link_hydro(desc, hydro)
     strip = drag_model(desc, hydro) == "strip"
@@ -163,7 +164,7 @@ class World:
 
 def build_world(desc: RobotDescription, obstacles: Sequence[Obstacle] = (),
                 current: Sequence[float] = (0.0, 0.0, 0.0), timestep: float = 0.002,
-                hydro: HydroParams = HydroParams(), thruster_time_constant: float = 0.0) -> World:
+                hydro: HydroParams = DEFAULT_HYDRO, thruster_time_constant: float = 0.0) -> World:
     """Compile :func:`world_mjcf` and set MuJoCo's virtual-mass coefficients to
     the added-mass remainder of :mod:`usm_sim.hydrodynamics`."""
     model = mujoco.MjModel.from_xml_string(

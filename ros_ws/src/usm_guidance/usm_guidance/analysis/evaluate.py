@@ -16,9 +16,18 @@ from typing import Any
 
 import numpy as np
 
-from .metrics import (CONVERGENCE_BAND, GOAL_TOLERANCE, actuation_integral,
-                      contact_entries, goal_metrics, path_metrics, polyline_distance,
-                      real_time, reversal_times, total_variation_rate)
+from .metrics import (
+    CONVERGENCE_BAND,
+    GOAL_TOLERANCE,
+    actuation_integral,
+    contact_entries,
+    goal_metrics,
+    path_metrics,
+    polyline_distance,
+    real_time,
+    reversal_times,
+    total_variation_rate,
+)
 from .reader import RunData
 
 SIM_NODE = "usm_sim"

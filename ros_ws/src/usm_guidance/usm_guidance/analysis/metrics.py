@@ -57,7 +57,6 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-
 CONVERGENCE_BAND = 0.1       # m
 GOAL_TOLERANCE = 0.2         # m
 

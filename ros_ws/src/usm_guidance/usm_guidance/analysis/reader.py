@@ -132,8 +132,9 @@ def read_run(bag: str | Path, until: float | None = None) -> RunData:
     thrust_t, thrust_names, thrust_eff = [], [], []
     clock, clock_log = [], []
     sent_path = sent_goal = active_path = active_goal = None
-    wanted = {contract.PATH, contract.GOAL, contract.PATH_ACTIVE, contract.GOAL_ACTIVE, contract.ODOM, contract.JOINT_STATES, contract.THRUST,
-              contract.OBSTACLES, contract.STATUS, contract.ROBOT_DESCRIPTION, contract.CLOCK}
+    wanted = {contract.PATH, contract.GOAL, contract.PATH_ACTIVE, contract.GOAL_ACTIVE,
+              contract.ODOM, contract.JOINT_STATES, contract.THRUST, contract.OBSTACLES,
+              contract.STATUS, contract.ROBOT_DESCRIPTION, contract.CLOCK}
     for m in read_bag(bag, wanted):
         data.topics[m.topic] = m.msgtype
         msg = m.msg
@@ -141,15 +142,20 @@ def read_run(bag: str | Path, until: float | None = None) -> RunData:
             continue
         if m.topic == contract.ODOM:
             p, q, _ = convert.odometry_from_msg(msg)
-            odom_t.append(_stamp(msg)); pos.append(p); quat.append(q)
+            odom_t.append(_stamp(msg))
+            pos.append(p)
+            quat.append(q)
         elif m.topic == contract.JOINT_STATES:
-            joint_t.append(_stamp(msg)); joint_names.append(list(msg.name))
+            joint_t.append(_stamp(msg))
+            joint_names.append(list(msg.name))
             joint_pos.append(list(msg.position))
         elif m.topic == contract.THRUST:
-            thrust_t.append(_stamp(msg)); thrust_names.append(list(msg.name))
+            thrust_t.append(_stamp(msg))
+            thrust_names.append(list(msg.name))
             thrust_eff.append(list(msg.effort))
         elif m.topic == contract.CLOCK:
-            clock.append(convert.time_from_msg(msg.clock) * _NS); clock_log.append(m.log_time * _NS)
+            clock.append(convert.time_from_msg(msg.clock) * _NS)
+            clock_log.append(m.log_time * _NS)
         elif m.topic == contract.PATH_ACTIVE:
             waypoints = convert.path_from_msg(msg)
             active_path = waypoints if len(waypoints) else active_path
