@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Create .venv and install the pinned dependencies and the four workspace
+# Create .venv and install the pinned dependencies and the five workspace
 # packages (editable). Idempotent: when nothing that affects the install has
 # changed since the last successful run, it returns in well under a second.
 set -euo pipefail

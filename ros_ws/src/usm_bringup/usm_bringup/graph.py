@@ -6,7 +6,7 @@ they are put together. A node's executable, its ROS node name and its module
 share one name (``wlos_guidance``: ``ros2 run usm_guidance wlos_guidance`` starts
 node ``wlos_guidance`` from ``usm_guidance/wlos_guidance.py``).
 
-Modes (``docs/architecture.md`` draws them):
+Modes (drawn in the README, described in ``docs/architecture.md``):
 
 * ``path_following``: WLOS guidance and the configuration controller drive the
   dynamic controller and the thrust allocation;

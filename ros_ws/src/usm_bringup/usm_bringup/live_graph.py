@@ -39,7 +39,7 @@ from usm_msgs_py.ros_domain import isolated_environment
 from usm_msgs_py.scenario import ScenarioError
 from usm_msgs_py.stop_watchdog import arm_stop_watchdog, disarm_stop_watchdog
 
-from .errors import RunError
+from .errors import RunError, exit_code
 from .graph import CONTROLLERS, FOXGLOVE, NODES, RECORDER, SIM, NodeSpec
 from .params import node_parameters, parse_overrides, write_params_file
 from .processes import Processes
@@ -177,9 +177,4 @@ def _supervise(procs: Processes, launched: dict[str, tuple[NodeSpec, list[Path]]
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
-    try:
-        return run(args)
-    except RunError as exc:
-        print(f"graph: error: {exc}", file=sys.stderr, flush=True)
-        return exc.code
+    return exit_code(run, build_parser().parse_args(argv), "graph")

@@ -2,61 +2,30 @@
 
     usm_run_scenario SCENARIO --out DIR [--set NODE.PARAM=VALUE ...] [--realtime] [--composed]
 
-SCENARIO is a YAML file or the name of a shipped scenario. What happens
-(the LOCKSTEP PROTOCOL of the architecture notes):
+SCENARIO is a YAML file or the name of a shipped scenario. The run
+(``docs/architecture.md`` explains the lockstep tick and the start-up gate):
 
-1. The scenario is validated; one parameter file per node is written to
-   ``DIR/params/<node>.yaml`` (``{node: {ros__parameters: ...}}``) from the
-   scenario's ``params`` merged with the ``--set`` overrides (values are
-   parsed as YAML scalars: ``--set wlos_guidance.look_ahead=2.5``).
-2. The runner's own node publishes the path (``/usm/path``) or the goal
-   (``/usm/goal``) latched, so every node that starts later receives it.
-3. It starts, each as its own process in its own session with its log in
-   ``DIR/<node>.log``: the recorder (bag in ``DIR/bag``); the simulator,
-   paused, with ``expected_commands = [/usm/thrust_cmd, /usm/joint_cmd]`` (it
-   re-publishes the t_0 state every 0.5 s and does not step); then the
-   controllers of the scenario's mode, downstream first (thrust allocation,
-   dynamic controller, ...), each after the previous one's output publisher
-   is on the graph. A path-following scenario with obstacles adds the CA
-   planner as the whole-body filter between the guidance and the dynamic
-   controller (:func:`graph_of`: the WLOS and configuration nodes' commands
-   are remapped to ``/usm/nominal/...``). When the recorder's
-   status shows that it has recorded a message of every publisher of the
-   started nodes (``contract.PUBLISHED_BY``; a status from each node, and
-   on every other topic, which has one such publisher, a message) and the
-   path or goal, the runner releases the simulator (``paused := false``).
-   While paused, every node answers each re-published t_0 state, so this
-   comes within a re-publish of the last match, and no node's first
-   messages are lost to discovery however slow the machine: a DDS writer and
-   reader match separately, and only a message received proves both did.
-   Every node gets ``use_sim_time:=true``. With ``--composed`` every node runs
-   in one process instead (``usm_composed``, one executor; the same node
-   classes, messages still over DDS), started recorder and simulator first.
-4. It watches ``/clock``, ``/usm/status``, odometry and joint states until
-   the scenario's duration (simulated seconds) or a stop condition
-   (``stop.goal_tolerance``: end-effector within this distance of the goal,
-   computed from ``/robot_description`` with UsmKinematics;
-   ``stop.path_complete``: WLOS reports ``path_complete = true``), printing
-   progress (simulated time, real-time factor) every few seconds. It keeps
-   the stamp of the tick that met the condition (the duration itself, the
-   WLOS status's stamp, or the stamp of the odometry and joint states the
-   distance was computed from).
-5. It stops every process (SIGINT to its process group, SIGKILL after a
-   timeout), also when a node exits early (the run fails and names the node
-   and its log) or when the runner gets SIGINT/SIGTERM. Children also get
-   SIGTERM from the kernel if the runner itself dies (``PR_SET_PDEATHSIG``).
-6. It analyses the bag into ``DIR`` (metrics.json, plots/) up to that tick:
-   the simulator runs a few ticks more before it is frozen, and how many
-   depends on the wall clock, so cutting there keeps lockstep runs' metrics
-   identical.
+1. validate the scenario; write ``DIR/params/<node>.yaml`` for every node of
+   its graph (:mod:`.graph`) from the layers of :mod:`.params`;
+2. publish the path or goal latched from the watcher node (:mod:`.watcher`);
+3. start the recorder (bag in ``DIR/bag``), the simulator paused, then the
+   controllers downstream first, each once the previous one's output has a
+   publisher (:mod:`.processes`; with ``--composed`` all in one process,
+   ``usm_composed``); every node gets ``use_sim_time:=true``;
+4. release the simulator once the recorder has recorded a message of every
+   publisher (:mod:`.startup_gate`);
+5. watch until a stop condition (:mod:`.stop_conditions`), printing progress;
+   freeze the simulator, let the recorder catch up, stop every process
+   (SIGINT to its group, SIGKILL after a timeout), also when a node exits
+   early or the runner gets SIGINT/SIGTERM;
+6. analyse the bag into ``DIR`` (metrics.json, plots/) up to the stop tick,
+   so lockstep runs' metrics are identical.
 
 Exit codes: 0 run completed and analysed; 1 a node failed, the run stalled
 or the analysis failed; 2 bad arguments or scenario, or a node of the mode
 does not exist yet; 130/143 interrupted by SIGINT/SIGTERM.
 
-The environment is isolated like the tests': ``ROS_DOMAIN_ID`` is inherited
-when set, otherwise the runner locks a free one (101..200, the same lock
-files as the test fixtures); discovery is limited to localhost.
+The environment is isolated like the tests' (:mod:`.environment`).
 """
 from __future__ import annotations
 
@@ -79,7 +48,7 @@ from usm_msgs_py.stop_watchdog import arm_stop_watchdog, disarm_stop_watchdog
 from usm_msgs_py.usm_recorder import DEFAULT_TOPICS
 
 from .environment import ros_environment
-from .errors import RunError
+from .errors import RunError, exit_code
 from .graph import COMPOSED, FOXGLOVE, NODES, RECORDER, SIM, graph_of, missing_nodes
 from .params import node_parameters, parse_overrides, write_params_file
 from .processes import Processes
@@ -367,12 +336,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
-    try:
-        return run(args)
-    except RunError as exc:
-        print(f"run_scenario: error: {exc}", file=sys.stderr, flush=True)
-        return exc.code
+    return exit_code(run, build_parser().parse_args(argv), "run_scenario")
 
 
 if __name__ == "__main__":

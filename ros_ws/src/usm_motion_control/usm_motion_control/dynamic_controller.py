@@ -56,7 +56,7 @@ class DynamicControllerNode(LockstepNode):
         defaults = VelocityGains()
         gains = VelocityGains(
             kp=declare(self, "kp", defaults.kp.tolist(), "K_P of eq. 3.7, 1/s, diagonal "
-                       "[u, v, w, p, q, r] (6 values; Table 5.1 retuned, see README)"),
+                       "[u, v, w, p, q, r] (6 values; Table 5.1 retuned, see docs/path_following.md)"),
             ki=declare(self, "ki", defaults.ki.tolist(), "K_I of eq. 3.7 (Table 5.1's 'K_D'), "
                        "1/s^2, diagonal [u, v, w, p, q, r] (6 values)"),
             reference_feedforward=declare(self, "reference_feedforward", True,

@@ -26,7 +26,7 @@ path:
     - [37.0, 33.0, -13.0]
 params:
   # Table 5.1 for the guidance (look-ahead, curve factor, K_IK). The dynamic
-  # controller's gains are retuned (README, path-following section): Table 5.1's
+  # controller's gains are retuned (docs/path_following.md, "Results: Table 5.2"): Table 5.1's
   # K_P = (0.5, 0.5, 0.5, 0.13, 0.12, 0.12) with no integral on the linear axes
   # leaves the surge at half the reference against the drag, and its rotational
   # gains do not get the base round the 174-degree turn.
@@ -34,7 +34,7 @@ params:
   wlos_guidance: {look_ahead: 3.0, wait_for_path: true}
   # max_joint_acceleration (not in the thesis): the joint-rate references change by at
   # most 0.2 rad/s^2. Without it the CC swings the joints at up to 19 rad/s^2 in the two
-  # tight turns and the thrusters chatter between their limits (README, "Smooth control").
+  # tight turns and the thrusters chatter between their limits (docs/path_following.md, "Smooth control").
   configuration_controller: {curve_factor: 0.3, k_ik: 0.5, max_joint_acceleration: 0.2}
   dynamic_controller:
     kp: [2.0, 2.0, 2.0, 1.0, 1.0, 1.0]

@@ -30,7 +30,7 @@ path:
     - [37.0, 33.0, -13.0]
 params:
   # Table 5.1's look-ahead for the guidance. The dynamic
-  # controller's gains are retuned (README, path-following section): Table 5.1's
+  # controller's gains are retuned (docs/path_following.md, "Results: Table 5.2"): Table 5.1's
   # K_P = (0.5, 0.5, 0.5, 0.13, 0.12, 0.12) with no integral on the linear axes
   # leaves the surge at half the reference against the drag, and its rotational
   # gains do not get the base round the 174-degree turn.
@@ -39,7 +39,7 @@ params:
   # The configuration controller bends more gently than Table 5.1's (c_f 0.3, K_IK 0.5)
   # and its joint-rate references change by at most 0.2 rad/s^2: in the current, Table
   # 5.1's bend with that limit still chattered (4 saturation reversals in the 174-degree
-  # turn); this one does not, on two thirds of the thrust (README, "Smooth control").
+  # turn); this one does not, on two thirds of the thrust (docs/path_following.md, "Smooth control").
   configuration_controller: {curve_factor: 0.1, k_ik: 0.25, max_joint_acceleration: 0.2}
   dynamic_controller:
     kp: [2.0, 2.0, 2.0, 1.0, 1.0, 1.0]
