@@ -29,6 +29,7 @@ Pure numpy/scipy, no rclpy.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -53,16 +54,25 @@ def _check(T: np.ndarray, tau: np.ndarray, u_max: np.ndarray) -> tuple[np.ndarra
     if T.ndim != 2 or T.shape[0] != 6 or tau.shape != (6,) or u_max.shape != (T.shape[1],):
         raise ValueError(f"expected T (6, m), tau (6,), u_max (m,); got {T.shape}, {tau.shape}, "
                          f"{u_max.shape}")
-    if not (np.all(np.isfinite(T)) and np.all(np.isfinite(tau)) and np.all(np.isfinite(u_max))):
+    if not (np.isfinite(T).all() and np.isfinite(tau).all() and np.isfinite(u_max).all()):
         raise ValueError("non-finite allocation input")
-    if np.any(u_max <= 0):
+    if (u_max <= 0).any():
         raise ValueError("thrust limits must be > 0")
     return T, tau, u_max
 
 
-def _result(T: np.ndarray, tau: np.ndarray, u: np.ndarray, u_max: np.ndarray) -> Allocation:
-    residual = tau - T @ u
-    achievable = bool(np.linalg.norm(residual) <= ACHIEVABLE_TOL * max(1.0, float(np.linalg.norm(tau))))
+def _norm(x: np.ndarray) -> float:
+    """||x|| of a vector: the same dot product and root as np.linalg.norm, without its
+    dispatch (a few us per call on the reference machine, several per tick)."""
+    return math.sqrt(float(x.dot(x)))
+
+
+def _result(T: np.ndarray, tau: np.ndarray, u: np.ndarray, u_max: np.ndarray,
+            residual: np.ndarray | None = None) -> Allocation:
+    """The allocation ``u`` with its residual tau - T u (``residual`` if known)."""
+    if residual is None:
+        residual = tau - T @ u
+    achievable = _norm(residual) <= ACHIEVABLE_TOL * max(1.0, _norm(tau))
     return Allocation(u, residual, np.abs(u) >= u_max * (1.0 - 1e-9), achievable)
 
 
@@ -74,25 +84,27 @@ def damped_pinv_allocation(T: np.ndarray, tau: np.ndarray, u_max: np.ndarray,
     return _result(T, tau, np.clip(u, -u_max, u_max), u_max)
 
 
-def _minimum_norm(T: np.ndarray, tau: np.ndarray) -> np.ndarray:
-    """u0 = T^+ tau: the normal equations when they are exact, else the SVD."""
+def _minimum_norm(T: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+    """u0 = T^+ tau, and tau - T u0 when the normal equations gave it (exact), else the
+    SVD's u0 and None."""
     try:
         u0 = T.T @ np.linalg.solve(T @ T.T, tau)
-        if np.linalg.norm(T @ u0 - tau) <= ACHIEVABLE_TOL * 1e-3 * max(1.0, float(np.linalg.norm(tau))):
-            return u0
+        residual = tau - T @ u0
+        if _norm(residual) <= ACHIEVABLE_TOL * 1e-3 * max(1.0, _norm(tau)):
+            return u0, residual
     except np.linalg.LinAlgError:
         pass
     U, s, Vt = np.linalg.svd(T, full_matrices=False)
     keep = s > _SVD_TOL * max(1.0, s[0])
-    return Vt[keep].T @ ((U[:, keep].T @ tau) / s[keep])
+    return Vt[keep].T @ ((U[:, keep].T @ tau) / s[keep]), None
 
 
 def box_allocation(T: np.ndarray, tau: np.ndarray, u_max: np.ndarray) -> Allocation:
     """Limits-respecting allocation with redistribution (module docstring)."""
     T, tau, u_max = _check(T, tau, u_max)
-    u0 = _minimum_norm(T, tau)
-    if np.all(np.abs(u0) <= u_max):
-        return _result(T, tau, u0, u_max)
+    u0, residual = _minimum_norm(T, tau)
+    if (np.abs(u0) <= u_max).all():
+        return _result(T, tau, u0, u_max, residual)
     m = T.shape[1]
     A = np.vstack([T, SELECTION_MU * np.eye(m)])
     b = np.concatenate([tau, np.zeros(m)])
@@ -109,6 +121,6 @@ def box_allocation(T: np.ndarray, tau: np.ndarray, u_max: np.ndarray) -> Allocat
         step = min(1.0, float(np.min(room)))
         candidate = u.copy()
         candidate[free] += step * du
-        if np.linalg.norm(tau - T @ candidate) <= np.linalg.norm(r):
+        if _norm(tau - T @ candidate) <= _norm(r):
             u = candidate
     return _result(T, tau, u, u_max)

@@ -14,6 +14,7 @@ No rclpy import: this module is used offline (analysis, tests) as well.
 """
 from __future__ import annotations
 
+import math
 import re
 import xml.etree.ElementTree as ET
 
@@ -89,8 +90,8 @@ class UsmKinematics:
         if position.shape != (3,) or quat.shape != (4,):
             raise ValueError(f"expected a 3-vector and an [x, y, z, w] quaternion, "
                              f"got shapes {position.shape} and {quat.shape}")
-        norm = float(np.linalg.norm(quat))
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(position)) and np.isfinite(norm)):
+        norm = math.sqrt(float(quat.dot(quat)))    # np.linalg.norm's arithmetic, without its dispatch
+        if not (np.isfinite(q).all() and np.isfinite(position).all() and math.isfinite(norm)):
             raise ValueError("base pose and joint angles must be finite")
         if norm < 1e-9:
             raise ValueError("the base quaternion has zero norm")
@@ -175,7 +176,10 @@ class UsmKinematics:
         ``thrusters`` defaults to :attr:`thruster_names`.
         """
         names = self.thruster_names if thrusters is None else thrusters
-        return np.column_stack([self.geometric_jacobian(n)[0, :6] for n in names])
+        base = self._v_cols[:6]          # the first row of each J_g's base columns, no copy of J_g
+        return np.column_stack([pin.getFrameJacobian(self.model, self.data, self.frame_id(n),
+                                                     pin.ReferenceFrame.LOCAL)[0, base]
+                                for n in names])
 
     def base_reaction_wrench(self, base_twist: np.ndarray, qdot: np.ndarray,
                              qddot: np.ndarray) -> np.ndarray:
