@@ -103,4 +103,8 @@ def _round_trip(groups: list[tuple[int, int]]) -> tuple[float, float]:
         for relay in relays:
             os.killpg(relay.pid, signal.SIGINT)
         for relay in relays:
-            relay.wait(10)
+            try:
+                relay.wait(10)
+            except subprocess.TimeoutExpired:
+                os.killpg(relay.pid, signal.SIGKILL)
+                relay.wait()

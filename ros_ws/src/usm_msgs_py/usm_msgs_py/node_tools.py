@@ -27,13 +27,10 @@ import rclpy
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
-from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from .stop_watchdog import arm_stop_watchdog
-
-RCLError = _rclpy.RCLError
 
 
 def declare(node: Node, name: str, default: Any, description: str,
@@ -121,7 +118,7 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str] | Non
             executor.spin_once(timeout_sec=_SPIN_CHECK_PERIOD)
     except ExternalShutdownException:
         pass
-    except RCLError:
+    except RuntimeError:     # rclpy's RCLError (no public name) is a RuntimeError
         if rclpy.ok():       # a real failure, not the context going down under us
             raise
     finally:
