@@ -4,6 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from conftest import InProcessProbe
 from usm_motion_control.added_mass import AddedMassModel
 from usm_motion_control.dynamic_control import BodyVelocityController, VelocityGains
 from usm_motion_control.kinematics import UsmKinematics
@@ -118,12 +119,9 @@ def test_added_mass_depends_on_the_configuration(urdf):
 def test_dynamic_controller_node(nodes, urdf):
     import time
 
-    import rclpy
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
     from geometry_msgs.msg import TwistStamped, WrenchStamped
     from nav_msgs.msg import Odometry
-    from rclpy.context import Context
-    from rclpy.executors import SingleThreadedExecutor
     from sensor_msgs.msg import JointState
     from std_msgs.msg import String
 
@@ -138,11 +136,8 @@ def test_dynamic_controller_node(nodes, urdf):
 
     nodes.start("dynamic_controller", "--ros-args", "-p", "status_period:=0.0", "-p", "kp:=[1.0, 1.0, 1.0, 0.5, 0.5, 0.5]",
                 "-p", "ki:=[0.0, 0.0, 0.0, 0.0, 0.0, 0.0]")
-    ctx = Context()
-    rclpy.init(context=ctx)
-    node = rclpy.create_node("dynamic_probe", context=ctx)
-    executor = SingleThreadedExecutor(context=ctx)
-    executor.add_node(node)
+    probe = InProcessProbe("dynamic_probe")
+    node, executor = probe.node, probe.executor
     wrench: dict[int, np.ndarray] = {}
     stamps: list[int] = []
     pub_description = node.create_publisher(String, contract.ROBOT_DESCRIPTION, contract.LATCHED_QOS)
@@ -217,8 +212,7 @@ def test_dynamic_controller_node(nodes, urdf):
         assert statuses[2][1] == DiagnosticStatus.WARN and "holding the last wrench" in statuses[2][2]
         assert statuses[3] == statuses[4] and statuses[3][1] == DiagnosticStatus.OK
     finally:
-        node.destroy_node()
-        ctx.try_shutdown()
+        probe.close()
 
 
 def test_joint_reaction_is_the_coupling_block_of_the_mass_matrix(urdf):

@@ -18,13 +18,10 @@ import time
 
 import numpy as np
 import pytest
-import rclpy
 import yaml
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import TwistStamped, Vector3Stamped
 from nav_msgs.msg import Odometry, Path
-from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
 
 from conftest import VENV_BIN, InProcessProbe
 from usm_guidance.analysis.reader import read_run
@@ -223,11 +220,8 @@ def test_configuration_controller_node_one_command_per_stamp(nodes, enabled):
 
     proc = nodes.start("configuration_controller", "--ros-args", "-p", "status_period:=0.0",
                        "-p", f"enabled:={str(enabled).lower()}", name="cc")
-    ctx = Context()
-    rclpy.init(context=ctx)
-    node = rclpy.create_node("cc_probe", context=ctx)
-    executor = SingleThreadedExecutor(context=ctx)
-    executor.add_node(node)
+    probe = InProcessProbe("cc_probe")
+    node, executor = probe.node, probe.executor
     cmds: dict[int, JointState] = {}
     try:
         node.create_publisher(String, contract.ROBOT_DESCRIPTION, contract.LATCHED_QOS).publish(
@@ -269,9 +263,7 @@ def test_configuration_controller_node_one_command_per_stamp(nodes, enabled):
             np.testing.assert_allclose(q, 0.0)
             np.testing.assert_allclose(np.array(cmds[40 * period].velocity), 0.0)
     finally:
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.shutdown(context=ctx)
+        probe.close()
     assert proc.proc.poll() is None
 
 

@@ -11,17 +11,16 @@ import time
 
 import numpy as np
 import pytest
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped, Vector3Stamped
 from mcap.reader import make_reader
 from nav_msgs.msg import Odometry
-from rclpy.context import Context
 from rclpy.qos import QoSProfile
 from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
 
+from conftest import InProcessProbe
 from usm_msgs_py import contract, convert
 from usm_msgs_py.bag import read_bag
 from usm_msgs_py.scenario import Obstacle, Primitive
@@ -71,12 +70,9 @@ def sample_messages(k: int) -> dict[str, object]:
 
 @pytest.fixture
 def ros_node(ros_env):
-    context = Context()
-    rclpy.init(context=context)
-    node = rclpy.create_node("recorder_test_publisher", context=context)
-    yield node
-    node.destroy_node()
-    rclpy.try_shutdown(context=context)
+    probe = InProcessProbe("recorder_test_publisher")
+    yield probe.node
+    probe.close()
 
 
 def _publishers(node, topics, depth: int = 10):

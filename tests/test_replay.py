@@ -6,14 +6,12 @@ import time
 
 import numpy as np
 import pytest
-import rclpy
-import rclpy.executors
 from nav_msgs.msg import Odometry
 from nav_msgs.msg import Path as PathMsg
-from rclpy.context import Context
 from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock
 
+from conftest import InProcessProbe
 from usm_msgs_py import contract, convert
 from usm_msgs_py.bag import BagWriter, qos_profile
 
@@ -41,19 +39,14 @@ def write_bag(path, with_clock: bool, n: int = 20):
 
 @pytest.fixture
 def listener(ros_env):
-    context = Context()
-    rclpy.init(context=context)
-    node = rclpy.create_node("replay_listener", context=context)
+    probe = InProcessProbe("replay_listener")
+    node = probe.node
     got = {"odom": [], "clock": [], "path": []}
     node.create_subscription(Odometry, contract.ODOM, lambda m: got["odom"].append(m), 100)
     node.create_subscription(Clock, contract.CLOCK, lambda m: got["clock"].append(m), 100)
     node.create_subscription(PathMsg, contract.PATH, lambda m: got["path"].append(m), contract.LATCHED_QOS)
-    executor = rclpy.executors.SingleThreadedExecutor(context=context)
-    executor.add_node(node)
-    yield executor, got
-    executor.shutdown()
-    node.destroy_node()
-    rclpy.try_shutdown(context=context)
+    yield probe.executor, got
+    probe.close()
 
 
 def _spin_until_exit(executor, proc, timeout=60.0):

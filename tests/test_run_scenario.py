@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 import yaml
 
+from conftest import InProcessProbe
 from usm_bringup import run_scenario
 from usm_bringup.graph import NodeSpec
 from usm_bringup.run_scenario import recorded_counts
@@ -250,20 +251,14 @@ def _script(name: str, *args: str, env) -> subprocess.CompletedProcess:
 
 
 def test_send_path_and_goal_reach_a_subscriber_and_set_the_speed(ros_env, nodes):
-    import rclpy
-    import rclpy.executors
     from geometry_msgs.msg import PointStamped
     from nav_msgs.msg import Path as PathMsg
     from rcl_interfaces.srv import GetParameters
-    from rclpy.context import Context
 
     from usm_msgs_py import contract
 
-    context = Context()
-    rclpy.init(context=context)
-    node = rclpy.create_node("send_listener", context=context)
-    executor = rclpy.executors.SingleThreadedExecutor(context=context)
-    executor.add_node(node)
+    probe = InProcessProbe("send_listener")
+    node, executor = probe.node, probe.executor
     got = {"path": [], "goal": [], "active": []}
     node.create_subscription(PathMsg, contract.PATH, got["path"].append, contract.LATCHED_QOS)
     node.create_subscription(PointStamped, contract.GOAL, got["goal"].append, contract.LATCHED_QOS)
@@ -295,9 +290,7 @@ def test_send_path_and_goal_reach_a_subscriber_and_set_the_speed(ros_env, nodes)
         executor.spin_until_future_complete(future, timeout_sec=20)
         assert future.result().values[0].double_value == 0.3
     finally:
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown(context=context)
+        probe.close()
 
 
 def test_send_goal_without_subscriber_times_out(ros_env):
@@ -307,20 +300,14 @@ def test_send_goal_without_subscriber_times_out(ros_env):
 
 
 def test_send_path_stop_sends_an_empty_path_and_needs_waypoints_or_stop(ros_env, nodes):
-    import rclpy
-    import rclpy.executors
     from nav_msgs.msg import Path as PathMsg
-    from rclpy.context import Context
 
     from usm_guidance.send_cli import send_path_main
     from usm_msgs_py import contract
     assert send_path_main([]) == 2                              # neither waypoints nor --stop
     assert send_path_main(["--stop", "0,0,0", "1,0,0"]) == 2    # both
-    ctx = Context()
-    rclpy.init(context=ctx)
-    node = rclpy.create_node("stop_probe", context=ctx)
-    executor = rclpy.executors.SingleThreadedExecutor(context=ctx)
-    executor.add_node(node)
+    probe = InProcessProbe("stop_probe")
+    node, executor = probe.node, probe.executor
     got = []
     node.create_subscription(PathMsg, contract.PATH, got.append, contract.LATCHED_QOS)
     sender = subprocess.Popen([str(REPO / "scripts" / "send_path.sh"), "--stop"], env=ros_env,
@@ -331,9 +318,7 @@ def test_send_path_stop_sends_an_empty_path_and_needs_waypoints_or_stop(ros_env,
             executor.spin_once(timeout_sec=0.1)
         output, _ = sender.communicate(timeout=60)
     finally:
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.shutdown(context=ctx)
+        probe.close()
     assert sender.returncode == 0, output
     assert got and len(got[0].poses) == 0
     assert "sent an empty path (stop and hold) on /usm/path to 1 subscriber" in output
