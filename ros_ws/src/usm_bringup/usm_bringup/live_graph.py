@@ -42,8 +42,7 @@ from usm_msgs_py.stop_watchdog import arm_stop_watchdog, disarm_stop_watchdog
 from .errors import RunError, exit_code
 from .graph import CONTROLLERS, FOXGLOVE, NODES, RECORDER, SIM, NodeSpec
 from .params import node_parameters, parse_overrides, write_params_file
-from .processes import Processes
-from .run_scenario import RUNNER_STOP_GRACE
+from .processes import SUPERVISOR_STOP_GRACE, Processes
 from .scenario_checks import check_geometry
 
 DEFAULT_SCENARIO = "open_water"
@@ -121,7 +120,7 @@ def run(args: argparse.Namespace) -> int:
         raise _Stop(signal.Signals(signum).name)
 
     previous = {s: signal.signal(s, stop) for s in (signal.SIGINT, signal.SIGTERM)}
-    arm_stop_watchdog(RUNNER_STOP_GRACE, "graph")
+    arm_stop_watchdog(SUPERVISOR_STOP_GRACE, "graph")
     procs = Processes(env, logs)
     try:
         for name, (spec, params_files) in launched.items():

@@ -26,6 +26,10 @@ from .graph import NodeSpec
 from .params import ros_arguments
 
 STOP_TIMEOUT = 10.0          # s wall a node gets to exit after SIGINT before SIGKILL
+# s from a stop signal to SIGKILL of a supervisor (the runner, the live graph) stuck in C
+# code, e.g. in the analysis (usm_msgs_py.stop_watchdog); one that is not stops its nodes
+# in two parallel stages, in about 1.3 s on the 2-core reference machine.
+SUPERVISOR_STOP_GRACE = 1.9
 _PR_SET_PDEATHSIG = 1
 _LIBC = ctypes.CDLL(None, use_errno=True)     # loaded before any fork
 

@@ -49,9 +49,9 @@ from usm_msgs_py.usm_recorder import DEFAULT_TOPICS
 
 from .environment import ros_environment
 from .errors import RunError, exit_code
-from .graph import COMPOSED, FOXGLOVE, NODES, RECORDER, SIM, graph_of, missing_nodes
+from .graph import COMPOSED, FOXGLOVE, NODES, RECORDER, SIM, Graph, graph_of, missing_nodes
 from .params import node_parameters, parse_overrides, write_params_file
-from .processes import Processes
+from .processes import SUPERVISOR_STOP_GRACE, Processes
 from .startup_gate import recorder_missing
 from .stop_conditions import first_stop
 from .watcher import Watcher
@@ -59,10 +59,6 @@ from .watcher import Watcher
 PROGRESS_PERIOD = 5.0        # s wall between progress lines
 SETTLE_PERIOD = 1.5          # s wall between two looks at the bag: longer than a recorder flush
 SETTLE_TIMEOUT = 15.0        # s wall at most for the recorder to catch up once the simulator froze
-# s from a stop signal to SIGKILL of a runner stuck in C code, e.g. in the analysis
-# (usm_msgs_py.stop_watchdog); one that is not stops its nodes in two parallel stages,
-# in about 1.3 s on the 2-core reference machine.
-RUNNER_STOP_GRACE = 1.9
 
 
 # -- the run -------------------------------------------------------------------------------------
@@ -72,7 +68,9 @@ class _Interrupted(Exception):
         self.signum = signum
 
 
-def run(args: argparse.Namespace) -> int:
+def _scenario_and_graph(args: argparse.Namespace) -> tuple[Scenario, Graph]:
+    """The validated scenario and its graph; RunError (code 2) for bad input or a node
+    of the mode that is not installed."""
     from usm_sim.scenarios import open_scenario
 
     from .scenario_checks import check_geometry
@@ -82,7 +80,6 @@ def run(args: argparse.Namespace) -> int:
         check_geometry(scenario)
     except ScenarioError as exc:
         raise RunError(f"invalid scenario: {exc}", 2) from None
-    scenario_path = Path(scenario.source).resolve()
     if args.foxglove and not args.realtime:
         raise RunError("--foxglove needs --realtime: a viewer of a lockstep run would see it "
                        "flash by", 2)
@@ -91,9 +88,14 @@ def run(args: argparse.Namespace) -> int:
     if missing:
         names = ", ".join(f"{NODES[n].executable} ({NODES[n].module})" for n in missing)
         raise RunError(f"mode {scenario.mode!r} needs node(s) that do not exist yet: {names}", 2)
-    needed = graph.nodes()
-    out = Path(args.out).resolve()
-    params = node_parameters(scenario, parse_overrides(args.set), needed,
+    return scenario, graph
+
+
+def _run_parameters(args: argparse.Namespace, scenario: Scenario, graph: Graph,
+                    out: Path) -> tuple[dict[str, dict[str, Any]], Path]:
+    """Every node's parameters for this run (:mod:`.params`, the bag in ``out/bag`` and
+    the simulator paused), and the bag folder; ``out/params`` is created."""
+    params = node_parameters(scenario, parse_overrides(args.set), graph.nodes(),
                              extra={RECORDER: {"output": str(out / "bag")}})
     recorder = params[RECORDER]
     bag = Path(recorder["output"]).resolve()
@@ -107,13 +109,20 @@ def run(args: argparse.Namespace) -> int:
     # The simulator starts paused: it publishes the description and re-publishes the
     # t_0 state, so nothing runs before the controllers are up and the recorder has
     # recorded every node's publishers.
-    params[SIM].update(scenario=str(scenario_path), paused=True,
+    params[SIM].update(scenario=str(Path(scenario.source).resolve()), paused=True,
                        expected_commands=[contract.THRUST_CMD, contract.JOINT_CMD])
     if args.realtime:
         params[SIM]["mode"] = "realtime"
-    files = {name: out / "params" / f"{name}.yaml" for name in needed}
-    for name in needed:
-        write_params_file(files[name], name, params[name])
+    return params, bag
+
+
+def run(args: argparse.Namespace) -> int:
+    scenario, graph = _scenario_and_graph(args)
+    out = Path(args.out).resolve()
+    params, bag = _run_parameters(args, scenario, graph, out)
+    files = {name: out / "params" / f"{name}.yaml" for name in graph.nodes()}
+    for name, path in files.items():
+        write_params_file(path, name, params[name])
 
     env, lock = ros_environment()
     os.environ.update({k: env[k] for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE",
@@ -129,7 +138,7 @@ def run(args: argparse.Namespace) -> int:
         raise _Interrupted(signum)
 
     previous = {s: signal.signal(s, interrupt) for s in (signal.SIGINT, signal.SIGTERM)}
-    arm_stop_watchdog(RUNNER_STOP_GRACE, "run_scenario")
+    arm_stop_watchdog(SUPERVISOR_STOP_GRACE, "run_scenario")
     procs = Processes(env, out)
     watcher = None
     wall_start = time.monotonic()

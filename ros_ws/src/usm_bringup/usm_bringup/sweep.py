@@ -339,10 +339,6 @@ def write_results(path: Path, outcomes: list[Outcome]) -> None:
                              *["" if flat.get(m) is None else flat[m] for m in metrics]])
 
 
-def read_results(path: Path) -> list[dict[str, str]]:
-    with open(path, newline="") as f:
-        return list(csv.DictReader(f))
-
 
 # -- command line ------------------------------------------------------------------------
 def build_parser() -> argparse.ArgumentParser:

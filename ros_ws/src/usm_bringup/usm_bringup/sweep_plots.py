@@ -10,6 +10,7 @@
 """
 from __future__ import annotations
 
+import csv
 import json
 from collections import defaultdict
 from pathlib import Path
@@ -20,10 +21,14 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from .sweep import read_results  # noqa: E402
-
 PATH_METRICS = ("path_deviation_integral", "thruster_actuation_integral")
 CA_METRICS = ("time_to_goal", "min_cap_distance")
+
+
+def read_results(path: Path) -> list[dict[str, str]]:
+    """The rows of a sweep's ``results.csv`` (written by :mod:`.sweep`), as strings."""
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
 
 
 def pareto_front(points: list[tuple[float, float]]) -> list[int]:
