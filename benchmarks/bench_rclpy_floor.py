@@ -18,15 +18,16 @@ from __future__ import annotations
 
 import os
 import pathlib
-import signal
 import statistics
-import subprocess
 import sys
+import tempfile
 import time
 
 sys.path.insert(0, str(pathlib.Path(__file__).parent))
 from rclpy_chain import QOS  # noqa: E402
 from run import Figure  # noqa: E402
+
+from usm_bringup.processes import Processes  # noqa: E402
 
 HOPS = 5
 ROUND_TRIPS = 1000
@@ -46,11 +47,6 @@ def measure() -> list[Figure]:
     return figures
 
 
-def _cpu_seconds(pid: int) -> float:
-    fields = pathlib.Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
-
-
 def _round_trip(groups: list[tuple[int, int]]) -> tuple[float, float]:
     """Median s from sending on /chain/hop_0 to receiving on /chain/hop_HOPS, relays in one
     process per (first, last) group; and the relays' CPU s per hop and message."""
@@ -59,8 +55,11 @@ def _round_trip(groups: list[tuple[int, int]]) -> tuple[float, float]:
     from rclpy.context import Context
     from rclpy.experimental import EventsExecutor
 
-    relays = [subprocess.Popen([sys.executable, str(CHAIN), str(a), str(b)],
-                               start_new_session=True) for a, b in groups]
+    logs = tempfile.TemporaryDirectory(prefix="usm_rclpy_floor_")
+    relays = Processes(dict(os.environ), pathlib.Path(logs.name))
+    for a, b in groups:
+        relays.start(pathlib.Path(sys.executable).name, str(CHAIN), str(a), str(b),
+                     name=f"relays_{a}_{b}")
     context = Context()
     rclpy.init(context=context)
     node = rclpy.create_node("chain_driver", context=context)
@@ -87,24 +86,18 @@ def _round_trip(groups: list[tuple[int, int]]) -> tuple[float, float]:
             if time.monotonic() > deadline:
                 raise RuntimeError("the relay chain did not answer within 60 s")
             k += 1
-        cpu_before = sum(_cpu_seconds(r.pid) for r in relays)
+        cpu_before = sum(relays.cpu_seconds().values())
         samples = []
         for stamp in range(k + 1, k + 1 + ROUND_TRIPS):
             t0 = time.perf_counter()
             if not send_and_wait(stamp, 5.0):
                 raise RuntimeError(f"round trip {stamp} lost")
             samples.append(time.perf_counter() - t0)
-        cpu = sum(_cpu_seconds(r.pid) for r in relays) - cpu_before
+        cpu = sum(relays.cpu_seconds().values()) - cpu_before
         return statistics.median(samples), cpu / (HOPS * ROUND_TRIPS)
     finally:
         executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown(context=context)
-        for relay in relays:
-            os.killpg(relay.pid, signal.SIGINT)
-        for relay in relays:
-            try:
-                relay.wait(10)
-            except subprocess.TimeoutExpired:
-                os.killpg(relay.pid, signal.SIGKILL)
-                relay.wait()
+        relays.stop_all()             # SIGINT, SIGKILL after processes.STOP_TIMEOUT
+        logs.cleanup()

@@ -184,7 +184,8 @@ def _commands(argv: list[str]) -> dict[str, list[list[str]]]:
 
 
 def test_runner_and_renderer_are_the_console_scripts_beside_python():
-    assert str(reproduce.RUN_SCENARIO) == RUNNER and str(reproduce.RENDER) == RENDER
+    run = reproduce.Run("", "x", Path("o"))
+    assert run.command()[0] == RUNNER and run.render_command()[0] == RENDER
 
 
 def test_path_following_both_gain_sets_table_5_1_first():

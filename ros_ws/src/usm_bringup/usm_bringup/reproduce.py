@@ -24,13 +24,12 @@ from datetime import datetime
 from pathlib import Path
 from typing import Any
 
+from .processes import find_executable
+
 Metrics = Mapping[str, Any]
 
-BIN = Path(sys.executable).parent
-RUN_SCENARIO = BIN / "usm_run_scenario"
-RENDER = BIN / "usm_render"
 # The checkout: scripts/setup.sh puts the venv that runs this at <checkout>/.venv.
-CHECKOUT = BIN.parents[1]
+CHECKOUT = Path(sys.executable).parents[2]
 
 
 @dataclass(frozen=True)
@@ -102,10 +101,12 @@ class Run:
 
     def command(self) -> list[str]:
         sets = [arg for value in self.overrides for arg in ("--set", value)]
-        return [str(RUN_SCENARIO), self.scenario, "--out", str(self.out), *sets]
+        return [str(find_executable("usm_run_scenario", "usm_bringup")), self.scenario,
+                "--out", str(self.out), *sets]
 
     def render_command(self, *options: str) -> list[str]:
-        return [str(RENDER), str(self.out), "--out", str(self.out / "video.mp4"), *options]
+        return [str(find_executable("usm_render", "usm_guidance")), str(self.out),
+                "--out", str(self.out / "video.mp4"), *options]
 
 
 # -- tables (pure) -------------------------------------------------------------------
@@ -294,7 +295,7 @@ def plot_ca_figures(run_folder: Path) -> Path:
     import numpy as np
 
     from usm_guidance.analysis.evaluate import evaluate
-    from usm_guidance.analysis.plots import _draw_obstacles
+    from usm_guidance.analysis.plots import draw_obstacles
     from usm_guidance.analysis.reader import read_run
     from usm_motion_control.kinematics import UsmKinematics
 
@@ -308,7 +309,7 @@ def plot_ca_figures(run_folder: Path) -> Path:
     for a, b in ev.active_spans.get("cap_head", []):
         active |= (t >= a) & (t <= b)
     fig, ax = plt.subplots(figsize=(7, 5))
-    _draw_obstacles(ax, run, (0, 1), r_o)
+    draw_obstacles(ax, run, (0, 1), r_o)
     for k in range(len(t) - 1):
         ax.plot(ee[k:k + 2, 0], ee[k:k + 2, 1], color="tab:red" if active[k] else "tab:blue", lw=2)
     ax.plot(*run.goal[:2], "o", color="tab:red")
@@ -326,7 +327,7 @@ def plot_ca_figures(run_folder: Path) -> Path:
     instants = np.linspace(0, len(run.odom_t) - 1, 6).astype(int)
     colours = plt.cm.viridis(np.linspace(0, 1, len(instants)))
     for view, (ax, dims) in enumerate(zip(axes, ((0, 1), (0, 2)))):
-        _draw_obstacles(ax, run, dims)
+        draw_obstacles(ax, run, dims)
         for colour, k in zip(colours, instants):
             j = min(np.searchsorted(run.joints.t, run.odom_t[k]), len(run.joints.t) - 1)
             kin.update(run.base_position[k], run.base_quat[k], run.joints.values[j, col])

@@ -160,10 +160,9 @@ def run(args: argparse.Namespace) -> int:
                 procs.start_node(NODES[name], [files[name]], graph.ros_args(name))
             _wait_for(lambda name=name: watcher.has_publisher(graph.ready_topic(name), name),
                       watcher, procs, args.startup_timeout, f"{name} to come up")
-        started = [RECORDER, SIM, *controllers]
-
         def missing() -> list[str]:
-            return recorder_missing(watcher.recorder, started, _latched_topic(scenario), graph)
+            return recorder_missing(watcher.recorder, graph.nodes(), _latched_topic(scenario),
+                                    graph)
 
         _wait_for(lambda: not missing(), watcher, procs, args.startup_timeout,
                   lambda: f"the recorder to record a message of every publisher (still "

@@ -51,7 +51,8 @@ def _footprint(part: Primitive, axes: tuple[int, int], r_o: float = 0.0):
     return [Polygon(pts[hull.vertices], closed=True)]
 
 
-def _draw_obstacles(ax, run: RunData, axes: tuple[int, int], r_o: float | None = None) -> None:
+def draw_obstacles(ax, run: RunData, axes: tuple[int, int], r_o: float | None = None) -> None:
+    """The run's obstacles projected on world ``axes`` (and, with ``r_o``, the R_o margin)."""
     for obstacle in run.obstacles or ():
         for part in obstacle.parts:
             for patch in _footprint(part, axes):
@@ -85,7 +86,7 @@ def make_plots(run: RunData, ev: Evaluation, out: Path) -> list[Path]:
         ax3.legend(loc="upper left")
         for n, (axes, title) in enumerate((((0, 1), "xy-plane"), ((0, 2), "xz-plane"))):
             ax = fig.add_subplot(1, 3, n + 2)
-            _draw_obstacles(ax, run, axes)
+            draw_obstacles(ax, run, axes)
             ax.plot(base[:, axes[0]], base[:, axes[1]], color="tab:blue", label="base")
             if wp is not None:
                 ax.plot(wp[:, axes[0]], wp[:, axes[1]], "--o", color="tab:red", ms=3, label="path")
@@ -120,7 +121,7 @@ def make_plots(run: RunData, ev: Evaluation, out: Path) -> list[Path]:
     if ev.cap_positions and run.obstacles:
         r_o = ev.r_o.get("all") or (min(ev.r_o.values()) if ev.r_o else None)
         fig, ax = plt.subplots(figsize=(7, 6))
-        _draw_obstacles(ax, run, (0, 1), r_o)
+        draw_obstacles(ax, run, (0, 1), r_o)
         for name, p in ev.cap_positions.items():
             line, = ax.plot(p[:, 0], p[:, 1], label=name)
             ax.plot(p[0, 0], p[0, 1], "o", color=line.get_color())
